@@ -1,4 +1,4 @@
-"""Speed of the compiled Rodas4 core (``flowdivider.simulate.fast``) - a building block.
+"""Speed of the compiled Rodas4 core (``flowdivider.simulation.fast``) - a building block.
 
 Plain script::
 
@@ -38,10 +38,11 @@ import tracemalloc
 
 import numpy as np
 
-from flowdivider import inputs, model, sizing, steady
+from flowdivider import model, sizing, steady
 from flowdivider.design import ValveDesign
 from flowdivider.errors import ParameterError
-from flowdivider.simulate import fast
+from flowdivider.scenarios import signals as inputs
+from flowdivider.simulation import fast
 
 
 def standard_case(design: ValveDesign | None = None, n_out: int = 1001) -> dict:
@@ -159,7 +160,7 @@ _LATENCY_SNIPPET = """
 import time, numpy as np
 import sys; sys.path.insert(0, {here!r})
 from bench_fast_core import standard_case
-from flowdivider.simulate import fast
+from flowdivider.simulation import fast
 c = standard_case()
 t0 = time.perf_counter()
 r = fast.run_fast(c["y0"], c["p"], c["segs"], c["t_out"])

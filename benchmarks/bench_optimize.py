@@ -19,7 +19,7 @@ ROOT = Path(__file__).resolve().parents[1]
 
 
 def run(backend: str, budget: int, workers: int | None) -> tuple[float, object]:
-    from flowdivider.valve_optimization import optimize_valve
+    from flowdivider.studies.valve_optimization import optimize_valve
 
     out = Path(tempfile.mkdtemp(prefix=f"fd-bench-{backend}-"))
     try:

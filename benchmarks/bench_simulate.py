@@ -44,7 +44,7 @@ def _child_batch(n: int) -> dict:
     """Run in a fresh process: the batch, its wall time and the process's peak RSS."""
     import resource
 
-    from flowdivider.simulate import simulate_batch
+    from flowdivider.simulation import simulate_batch
 
     designs = _sample(n)
     simulate_batch(designs[:4])  # compile / load cache
@@ -76,7 +76,7 @@ def main() -> None:
         return
 
     import flowdivider as fd
-    from flowdivider.simulate import simulate
+    from flowdivider.simulation import simulate
 
     sc = fd.standard_test()
     d = fd.ValveDesign.paper_optimum()

@@ -14,9 +14,9 @@ import numpy as np
 import pytest
 
 import flowdivider as fd
-from flowdivider.objectives import DEFAULT_BOUNDS
-from flowdivider.scenarios import ratio_step, rig_test, standard_test
-from flowdivider.simulate import simulate, simulate_batch
+from flowdivider.scenarios.scenario import ratio_step, rig_test, standard_test
+from flowdivider.simulation import simulate, simulate_batch
+from flowdivider.studies.objectives import DEFAULT_BOUNDS
 
 METRICS = ("ess_percent", "ecu", "ecuss", "ecudy", "ecudy_percent", "pressure_loss")
 

@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-from flowdivider.cli import main
+from flowdivider.cli.main import main
 from flowdivider.design import ValveDesign
 from flowdivider.sizing import Sizing, size_design
 

@@ -1,4 +1,4 @@
-"""Tests of ``flowdivider metrics`` (flowdivider.commands.metrics) through ``cli.main``.
+"""Tests of ``flowdivider metrics`` (flowdivider.cli.metrics) through ``cli.main``.
 
 The contract (design/interface.md): bad input exits 2 with exactly one stderr line that
 starts with ``error:`` and names the problem (and, for files, the row); ``--json``
@@ -13,8 +13,8 @@ import math
 import numpy as np
 import pytest
 
-from flowdivider.cli import main
-from flowdivider.metrics import METRIC_KEYS, step_metrics
+from flowdivider.analysis.metrics import METRIC_KEYS, step_metrics
+from flowdivider.cli.main import main
 from flowdivider.units import LPM
 
 QS = 5.0e-4  # m^3/s, about the paper's rig flow (Sec. 5)

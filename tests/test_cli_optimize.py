@@ -7,8 +7,8 @@ import json
 
 import pytest
 
-from flowdivider.cli import main
-from flowdivider.objectives import DEFAULT_BOUNDS
+from flowdivider.cli.main import main
+from flowdivider.studies.objectives import DEFAULT_BOUNDS
 
 
 @pytest.mark.parametrize("argv, needle", [

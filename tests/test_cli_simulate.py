@@ -9,7 +9,7 @@ import sys
 
 import pytest
 
-from flowdivider.cli import main
+from flowdivider.cli.main import main
 
 METRIC_KEYS = ("ess_percent", "ess_conventional_percent", "ecu", "ecuss", "ecudy",
                "ecudy_percent", "ecuss_percent", "settling_time", "t_cum", "pressure_loss")

@@ -1,4 +1,4 @@
-"""The compiled Rodas4 core (``flowdivider.simulate.fast``).
+"""The compiled Rodas4 core (``flowdivider.simulation.fast``).
 
 1. The integrator on stiff problems with known solutions (Robertson, van der Pol with
    mu = 1000, a stiff linear system against the matrix exponential, stiff linear
@@ -23,11 +23,12 @@ import scipy.linalg
 from numba.extending import register_jitable
 from scipy.integrate import solve_ivp
 
-from flowdivider import inputs, model, sizing, steady
+from flowdivider import model, sizing, steady
 from flowdivider.design import ValveDesign
 from flowdivider.errors import ParameterError
-from flowdivider.inputs import Segment
-from flowdivider.simulate import fast
+from flowdivider.scenarios import signals as inputs
+from flowdivider.scenarios.signals import Segment
+from flowdivider.simulation import fast
 
 # ---------------------------------------------------------------- small test problems
 # One compiled right-hand side serves every small problem (selected by p[0]), so the

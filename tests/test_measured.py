@@ -1,4 +1,4 @@
-"""Tests of flowdivider.measured: CSV input of recorded responses and repeatability.
+"""Tests of flowdivider.analysis.measured: CSV input of recorded responses and repeatability.
 
 Reference data are synthetic step responses ``QL1 = Qs/2 + s_i a exp(-(t - ts)/T)``,
 ``QL2 = Qs - QL1`` with a different amplitude factor ``s_i`` per "test", so the
@@ -14,9 +14,9 @@ import math
 import numpy as np
 import pytest
 
+from flowdivider.analysis.measured import Recording, read_response_csv, repeatability
+from flowdivider.analysis.metrics import METRIC_KEYS, step_metrics
 from flowdivider.errors import InputFileError, ParameterError
-from flowdivider.measured import Recording, read_response_csv, repeatability
-from flowdivider.metrics import METRIC_KEYS, step_metrics
 from flowdivider.units import LPM
 
 QS = 5.0e-4  # m^3/s, the rig flow of the paper's Sec. 5 (about 30 L/min)

@@ -1,4 +1,4 @@
-"""Tests of flowdivider.metrics: the paper's Eqs. 7-14, settling time, pressure loss.
+"""Tests of flowdivider.analysis.metrics: the paper's Eqs. 7-14, settling time, pressure loss.
 
 Reference responses are synthetic first-order step responses whose integrals are known
 in closed form.  With ``tau = t - step_time`` (the paper's time origin at the step),
@@ -37,8 +37,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 import flowdivider as fd
+from flowdivider.analysis.metrics import (
+    METRIC_KEYS,
+    StepMetrics,
+    integrate,
+    pressure_loss,
+    step_metrics,
+)
 from flowdivider.errors import ParameterError
-from flowdivider.metrics import METRIC_KEYS, StepMetrics, integrate, pressure_loss, step_metrics
 from flowdivider.steady import desired_flows
 
 QS = 1.0e-3  # m^3/s, the paper's standard test flow (60 L/min)

@@ -12,8 +12,8 @@ import numpy as np
 import pytest
 
 import flowdivider as fd
-from flowdivider.scenarios import rig_test, standard_test
-from flowdivider.simulate import simulate, simulate_batch
+from flowdivider.scenarios.scenario import rig_test, standard_test
+from flowdivider.simulation import simulate, simulate_batch
 
 
 def _designs(n: int):

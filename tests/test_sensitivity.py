@@ -1,4 +1,4 @@
-"""Tests of flowdivider.sensitivity (House of Quality), its command and its figure.
+"""Tests of flowdivider.studies.sensitivity (House of Quality), its command and its figure.
 
 What is proved, and against what:
 
@@ -30,12 +30,12 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.stats import spearmanr
 
-from flowdivider.cli import main
+from flowdivider.cli.main import main
 from flowdivider.design import ValveDesign
 from flowdivider.errors import ParameterError
-from flowdivider.objectives import OBJECTIVE_NAMES
-from flowdivider.paperdata import HOQ_PARAMETERS, TABLE1
-from flowdivider.sensitivity import (
+from flowdivider.studies.objectives import OBJECTIVE_NAMES
+from flowdivider.studies.paperdata import HOQ_PARAMETERS, TABLE1
+from flowdivider.studies.sensitivity import (
     ABSOLUTE_EDGES,
     RELATIVE_EDGES,
     PowerLaw,

@@ -14,9 +14,9 @@ import pytest
 import flowdivider as fd
 from flowdivider import model as m
 from flowdivider.errors import ParameterError, SolverError
-from flowdivider.scenarios import get_scenario, ratio_step, rig_test, standard_test
-from flowdivider.simulate import simulate
-from flowdivider.simulate.reference import run_reference
+from flowdivider.scenarios.scenario import get_scenario, ratio_step, rig_test, standard_test
+from flowdivider.simulation import simulate
+from flowdivider.simulation.reference import run_reference
 from flowdivider.steady import ideal_flow_ratio, static_equilibrium
 
 BACKEND = "scipy"

@@ -1,4 +1,4 @@
-"""Tests of flowdivider.stability, its command and its figures.
+"""Tests of flowdivider.analysis.stability, its command and its figures.
 
 The designs:
 
@@ -30,10 +30,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from flowdivider import model as m
-from flowdivider.cli import main
-from flowdivider.design import ValveDesign
-from flowdivider.errors import ParameterError
-from flowdivider.stability import (
+from flowdivider.analysis.stability import (
     characteristic_polynomial,
     detect_oscillation,
     linearize,
@@ -42,6 +39,9 @@ from flowdivider.stability import (
     stability,
     stability_map,
 )
+from flowdivider.cli.main import main
+from flowdivider.design import ValveDesign
+from flowdivider.errors import ParameterError
 
 UNSTABLE_SET = {"F_c": 0.0, "F_s": 0.0, "L_lands": 1e-5, "V_b0": 3e-4, "dPt": 15e6,
                 "PoPt": 0.6, "h_g": 0.5e-3}
@@ -142,7 +142,7 @@ def test_linearize_input_errors():
 
 def test_top_level_name_whatever_the_import_order():
     import flowdivider as fd
-    import flowdivider.stability  # noqa: F401  (binds fd.stability to the module)
+    import flowdivider.analysis.stability  # noqa: F401  (binds fd.stability to the module)
 
     assert fd.stability(ValveDesign.paper_optimum()).stable
     assert fd.linearize().A.shape == (9, 9)

@@ -18,8 +18,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .errors import InputFileError, ParameterError
-from .validate import in_range
+from flowdivider.errors import InputFileError, ParameterError
+from flowdivider.validate import in_range
 
 
 def _p(default: float, unit: str, description: str, source: str, low: float, high: float,

@@ -19,8 +19,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from .errors import ParameterError
-from .validate import in_range, positive
+from flowdivider.errors import ParameterError
+from flowdivider.validate import in_range, positive
 
 KELVIN = 273.15
 

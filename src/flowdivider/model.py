@@ -27,8 +27,8 @@ from dataclasses import dataclass, fields
 import numpy as np
 from numba.extending import register_jitable
 
-from .design import ValveDesign
-from .physics import (
+from flowdivider.design import ValveDesign
+from flowdivider.physics import (
     annular_leakage_conductance,
     flow_force,
     friction_force,
@@ -36,7 +36,7 @@ from .physics import (
     orifice_flow,
     stop_force,
 )
-from .sizing import Sizing, size_design
+from flowdivider.sizing import Sizing, size_design
 
 # ---------------------------------------------------------------- state layout
 STATE_NAMES = ("x", "v", "Ps", "Pa1", "Pa2", "PL1", "PL2", "Pb1", "Pb2", "Pc1", "Pc2")
@@ -108,7 +108,7 @@ class Effects:
         """A copy with the named effects switched off."""
         from dataclasses import replace
 
-        from .errors import ParameterError
+        from flowdivider.errors import ParameterError
 
         for n in names:
             if n not in self.names():

@@ -21,10 +21,10 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass
 
-from .design import ValveDesign
-from .errors import ParameterError
-from .physics import groove_conductance, notch_area_fraction, notch_opening_fraction
-from .validate import positive
+from flowdivider.design import ValveDesign
+from flowdivider.errors import ParameterError
+from flowdivider.physics import groove_conductance, notch_area_fraction, notch_opening_fraction
+from flowdivider.validate import positive
 
 #: units of the derived quantities, for tables and JSON documentation
 SIZING_UNITS = {
@@ -105,7 +105,7 @@ def size_design(design: ValveDesign, PL_step: float = 15.0e6) -> Sizing:
         Steady load pressure of branch 1 after the standard test's step [Pa]
         (15 MPa in the paper, Sec. 4).
     """
-    from .physics import annular_leakage_conductance
+    from flowdivider.physics import annular_leakage_conductance
 
     d = design
     positive("PL_step", PL_step, "Pa")

@@ -16,18 +16,18 @@ import math
 import numpy as np
 from numba.extending import register_jitable
 
-from .errors import ParameterError
-from .model import P_ALEAK as P_ALEAK_
-from .model import P_AO1 as P_AO1_
-from .model import P_AO2 as P_AO2_
-from .model import P_CD as P_CD_
-from .model import P_H0 as P_H0_
-from .model import P_NN as P_NN_
-from .model import P_RHO as P_RHO_
-from .model import P_RN as P_RN_
-from .model import P_XSTOP as P_XSTOP_
-from .physics import notch_area
-from .validate import finite, in_range, positive
+from flowdivider.errors import ParameterError
+from flowdivider.model import P_ALEAK as P_ALEAK_
+from flowdivider.model import P_AO1 as P_AO1_
+from flowdivider.model import P_AO2 as P_AO2_
+from flowdivider.model import P_CD as P_CD_
+from flowdivider.model import P_H0 as P_H0_
+from flowdivider.model import P_NN as P_NN_
+from flowdivider.model import P_RHO as P_RHO_
+from flowdivider.model import P_RN as P_RN_
+from flowdivider.model import P_XSTOP as P_XSTOP_
+from flowdivider.physics import notch_area
+from flowdivider.validate import finite, in_range, positive
 
 
 def _check_phi_frac(phi_frac, *, open_ends: bool) -> np.ndarray:
@@ -244,8 +244,8 @@ def static_equilibrium(p: np.ndarray, u: np.ndarray, *, friction_offset: float =
     """
     from scipy.optimize import root
 
-    from . import model as m
-    from .errors import SolverError
+    from flowdivider import model as m
+    from flowdivider.errors import SolverError
 
     u = np.asarray(u, dtype=float)
     z_scale = np.array([1e-3] + [1e6] * 7)
@@ -300,7 +300,7 @@ _Z_IDX = [0, 2, 3, 4, 5, 6, 7, 8]
 def steady_from_state(p: np.ndarray, u: np.ndarray, y: np.ndarray,
                       friction_offset: float = 0.0, residual: float = 0.0) -> SteadyState:
     """Package an equilibrium state as a :class:`SteadyState`."""
-    from . import model as m
+    from flowdivider import model as m
 
     out = m.outputs(y, p, u)
     q1, q2 = out[m.O_QL1], out[m.O_QL2]
@@ -348,9 +348,9 @@ def solve_steady(design=None, *, phi_frac: float = 0.5, Qs: float | None = None,
     A_o1, A_o2 : float, optional
         Fixed-orifice areas overriding the sized ones [m^2].
     """
-    from . import model as m
-    from .design import ValveDesign
-    from .sizing import size_design
+    from flowdivider import model as m
+    from flowdivider.design import ValveDesign
+    from flowdivider.sizing import size_design
 
     d = design or ValveDesign()
     s = size_design(d)

@@ -32,7 +32,7 @@ FLOW_UNITS: dict[str, float] = {
 
 def flow_factor(unit: str) -> float:
     """Factor converting a flow in ``unit`` to m^3/s (case-insensitive)."""
-    from .errors import ParameterError
+    from flowdivider.errors import ParameterError
 
     key = unit.strip().lower().replace(" ", "")
     if key not in FLOW_UNITS:

@@ -11,7 +11,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ParameterError
+from flowdivider.errors import ParameterError
 
 
 def finite(name: str, value: Any) -> float:

@@ -23,7 +23,7 @@ import importlib
 from typing import Any
 
 # imported eagerly: the function ``minimize`` must shadow the submodule of that name
-from .minimize import (
+from flowdivider.optimize.minimize import (
     ALGORITHMS,
     BothResult,
     OptimizeResult,

@@ -77,9 +77,9 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ParameterError
-from ..validate import in_range
-from .evaluate import PENALTY, as_bounds, as_count, as_seed
+from flowdivider.errors import ParameterError
+from flowdivider.optimize.evaluate import PENALTY, as_bounds, as_count, as_seed
+from flowdivider.validate import in_range
 
 ALPHA = 1.3
 BETA = 0.3

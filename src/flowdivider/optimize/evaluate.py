@@ -48,7 +48,7 @@ from typing import Any, TextIO
 
 import numpy as np
 
-from ..errors import InputFileError, ParameterError
+from flowdivider.errors import InputFileError, ParameterError
 
 #: Value given to a failed evaluation [same unit as the objective].  It must be
 #: worse than any real value; the goal-attainment objectives are of order 1-100.

@@ -25,9 +25,9 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ParameterError
-from ..validate import in_range
-from .evaluate import as_bounds, as_count, as_seed
+from flowdivider.errors import ParameterError
+from flowdivider.optimize.evaluate import as_bounds, as_count, as_seed
+from flowdivider.validate import in_range
 
 #: Generations without relative improvement above ``ftol`` before the GA stops.
 PERIOD = 30

@@ -24,7 +24,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ParameterError
+from flowdivider.errors import ParameterError
 
 FORMS = ("absolute", "signed")
 

@@ -27,10 +27,9 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from ..errors import ParameterError
-from ..validate import finite
-from .complex_rf import ComplexRF
-from .evaluate import (
+from flowdivider.errors import ParameterError
+from flowdivider.optimize.complex_rf import ComplexRF
+from flowdivider.optimize.evaluate import (
     CONNECT_TIMEOUT,
     PENALTY,
     Evaluator,
@@ -41,6 +40,7 @@ from .evaluate import (
     describe_function,
     write_json,
 )
+from flowdivider.validate import finite
 
 ALGORITHMS = ("complex", "ga")
 RESULT_NAME = "result.json"
@@ -281,7 +281,7 @@ def _algorithm_class(name: Any) -> type:
     if name == "complex":
         return ComplexRF
     if name == "ga":
-        from .ga import GeneticAlgorithm
+        from flowdivider.optimize.ga import GeneticAlgorithm
 
         return GeneticAlgorithm
     raise ParameterError(f"algorithm = {name!r} is not one of {', '.join(map(repr, ALGORITHMS))}")

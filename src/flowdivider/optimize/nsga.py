@@ -18,11 +18,11 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ParameterError
-from .evaluate import CONNECT_TIMEOUT, PENALTY, as_count, write_json
-from .ga import PymooAskTell, default_pop_size
-from .goal import GoalSpec
-from .minimize import RESULT_NAME, _config, _validate_common, run_logged
+from flowdivider.errors import ParameterError
+from flowdivider.optimize.evaluate import CONNECT_TIMEOUT, PENALTY, as_count, write_json
+from flowdivider.optimize.ga import PymooAskTell, default_pop_size
+from flowdivider.optimize.goal import GoalSpec
+from flowdivider.optimize.minimize import RESULT_NAME, _config, _validate_common, run_logged
 
 
 class NSGA2AskTell(PymooAskTell):

@@ -5,11 +5,16 @@ the dynamic model written with them serves both the reference (plain Python/nump
 and the compiled backend from one definition.
 """
 
-from .forces import flow_force, friction_force, stop_force
-from .groove import groove_conductance
-from .leakage import annular_leakage_conductance
-from .orifice import notch_area, notch_area_fraction, notch_opening_fraction, orifice_flow
-from .smooth import smooth_abs, smooth_ramp, smooth_step
+from flowdivider.physics.forces import flow_force, friction_force, stop_force
+from flowdivider.physics.groove import groove_conductance
+from flowdivider.physics.leakage import annular_leakage_conductance
+from flowdivider.physics.orifice import (
+    notch_area,
+    notch_area_fraction,
+    notch_opening_fraction,
+    orifice_flow,
+)
+from flowdivider.physics.smooth import smooth_abs, smooth_ramp, smooth_step
 
 __all__ = [
     "annular_leakage_conductance",

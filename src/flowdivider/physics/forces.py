@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from numba.extending import register_jitable
 
-from .smooth import smooth_ramp, smooth_step
+from flowdivider.physics.smooth import smooth_ramp, smooth_step
 
 
 @register_jitable

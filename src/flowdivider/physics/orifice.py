@@ -89,7 +89,7 @@ def notch_opening_fraction(a: float) -> float:
 
     Solved by bisection (the area fraction is strictly increasing on [0, 1]).
     """
-    from ..validate import in_range
+    from flowdivider.validate import in_range
 
     a = in_range("area fraction", a, 0.0, 1.0)
     lo, hi = 0.0, 1.0

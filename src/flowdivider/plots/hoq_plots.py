@@ -12,8 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ParameterError
-from .response import new_figure, save
+from flowdivider.errors import ParameterError
+from flowdivider.plots.response import new_figure, save
 
 _SUFFIXES = (".png", ".svg")
 #: mathtext labels of the paper's parameters
@@ -53,7 +53,7 @@ def plot_hoq(hoq: Any, path: str | Path, title: str | None = None) -> Path:
     Parameters
     ----------
     hoq : HouseOfQuality
-        From :func:`flowdivider.sensitivity.house_of_quality`.
+        From :func:`flowdivider.studies.sensitivity.house_of_quality`.
     path : path
         ``.png`` or ``.svg``.
     title : str, optional

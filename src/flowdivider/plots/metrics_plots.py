@@ -11,9 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ParameterError
-from ..units import LITRE, LPM
-from ..validate import finite_array
+from flowdivider.errors import ParameterError
+from flowdivider.units import LITRE, LPM
+from flowdivider.validate import finite_array
 
 _FORMATS = {".png": "png", ".svg": "svg"}
 
@@ -53,7 +53,7 @@ def plot_error_shading(t, q_l1, q_l2, metrics, path) -> Path:
     t, q_l1, q_l2 : array
         Times [s] and load flows [m^3/s] of the record.
     metrics : StepMetrics
-        From :func:`flowdivider.metrics.step_metrics` on the same record.
+        From :func:`flowdivider.analysis.metrics.step_metrics` on the same record.
     path : str or Path
         Output file, ``.png`` or ``.svg``.
 
@@ -105,7 +105,7 @@ def plot_repeatability(rep, path) -> Path:
     Parameters
     ----------
     rep : Repeatability
-        From :func:`flowdivider.measured.repeatability`.
+        From :func:`flowdivider.analysis.measured.repeatability`.
     path : str or Path
         Output file, ``.png`` or ``.svg``.
 

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from .response import new_figure, save
+from flowdivider.plots.response import new_figure, save
 
 
 def plot_convergence(runs: dict[str, Any], path: str | Path, names: tuple[str, ...],

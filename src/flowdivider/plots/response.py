@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from ..units import BAR, LPM, MM
+from flowdivider.units import BAR, LPM, MM
 
 
 def new_figure(rows: int = 1, cols: int = 1, size: tuple[float, float] = (7.0, 4.0)):

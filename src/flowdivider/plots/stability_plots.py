@@ -10,7 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ParameterError
+from flowdivider.errors import ParameterError
 
 _SUFFIXES = (".png", ".svg")
 _COLOR_BY = {"phi_frac": ("phi_frac", "phi/phi0 [-]", 1.0),
@@ -38,7 +38,7 @@ def _save(fig, path: str | Path) -> Path:
 
 def _points(results, color_by: str):
     """(eigenvalue arrays, colour values) from a StabilityMap or StabilityResult(s)."""
-    from ..stability import StabilityMap, StabilityResult
+    from flowdivider.analysis.stability import StabilityMap, StabilityResult
 
     if color_by not in _COLOR_BY:
         raise ParameterError(f"color_by = {color_by!r}; use one of {', '.join(_COLOR_BY)}")

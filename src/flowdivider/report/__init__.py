@@ -1,5 +1,5 @@
 """The reproduction report (``flowdivider reproduce``) and the rig calibration."""
 
-from .reproduce import ReproduceConfig, ReproduceResult, reproduce
+from flowdivider.report.reproduce import ReproduceConfig, ReproduceResult, reproduce
 
 __all__ = ["ReproduceConfig", "ReproduceResult", "reproduce"]

@@ -22,11 +22,11 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import __version__
-from ..design import ValveDesign
-from ..paperdata import CITATION, FIG9, FIG13, TABLE3, TABLE4, TABLE5, TRENDS
-from ..units import LPM
-from .html import Report, fmt
+from flowdivider import __version__
+from flowdivider.design import ValveDesign
+from flowdivider.report.html import Report, fmt
+from flowdivider.studies.paperdata import CITATION, FIG9, FIG13, TABLE3, TABLE4, TABLE5, TRENDS
+from flowdivider.units import LPM
 
 #: assumed spool angle reached by "fully counter-clockwise" in Fig. 13 (not given)
 FIG13_PHI_FRAC = 0.35
@@ -104,15 +104,15 @@ def _row_dict(row, sim, key: str) -> dict:
 def reproduce(out: str | Path = "report", *, config: ReproduceConfig | None = None,
               progress: Callable[[str], None] | None = _log) -> ReproduceResult:
     """Run every section and write ``out/report.html`` (and its figures and data)."""
-    from ..metrics import step_metrics
-    from ..model import Effects
-    from ..plots.metrics_plots import plot_error_shading
-    from ..plots.response import new_figure, plot_response, save
-    from ..scenarios import rig_test, standard_test
-    from ..simulate import simulate
-    from ..stability import stability
-    from ..steady import ideal_flow_ratio, solve_steady
-    from .calibrate import (
+    from flowdivider.analysis.metrics import step_metrics
+    from flowdivider.analysis.stability import stability
+    from flowdivider.model import Effects
+    from flowdivider.plots.metrics_plots import plot_error_shading
+    from flowdivider.plots.response import new_figure, plot_response, save
+    from flowdivider.scenarios.scenario import rig_test, standard_test
+    from flowdivider.simulation import simulate
+    from flowdivider.steady import ideal_flow_ratio, solve_steady
+    from flowdivider.studies.calibrate import (
         DEFAULTS,
         assumed_parameter_influence,
         calibrate,
@@ -199,7 +199,7 @@ def reproduce(out: str | Path = "report", *, config: ReproduceConfig | None = No
               [[f"{z.real:.4g} {'+' if z.imag >= 0 else '-'} {abs(z.imag):.4g}j",
                 fmt(-z.real / abs(z)), fmt(-1 / z.real if z.real < 0 else math.inf)]
                for z in ev], classes=["sim", "sim", "sim"])
-    from ..plots.stability_plots import plot_eigenvalues
+    from flowdivider.plots.stability_plots import plot_eigenvalues
 
     sweep = [stability(design, phi_frac=float(f)) for f in np.linspace(0.1, 0.9, 9)]
     rep.figure(plot_eigenvalues(sweep, figs / "eigenvalues.png",
@@ -368,7 +368,7 @@ def reproduce(out: str | Path = "report", *, config: ReproduceConfig | None = No
 
 
 def _jsonable(x):
-    from ..commands._common import jsonable
+    from flowdivider.cli._common import jsonable
 
     return jsonable(x)
 
@@ -387,8 +387,8 @@ def _rig_table(rep: Report, title: str, label: str, conds, sims) -> None:
 
 def _house_of_quality_section(rep: Report, design: ValveDesign, cfg: ReproduceConfig,
                               figs: Path) -> dict:
-    from ..plots.hoq_plots import plot_hoq
-    from ..sensitivity import house_of_quality
+    from flowdivider.plots.hoq_plots import plot_hoq
+    from flowdivider.studies.sensitivity import house_of_quality
 
     rep.h2("4. House of Quality beside the paper's Table 1", "hoq")
     hoq = house_of_quality(design, method="oat", backend=cfg.backend, workers=cfg.workers)
@@ -403,9 +403,9 @@ def _house_of_quality_section(rep: Report, design: ValveDesign, cfg: ReproduceCo
 
 
 def _optimisation_section(rep: Report, cfg: ReproduceConfig, out: Path, figs: Path) -> dict:
-    from ..objectives import DEFAULT_BOUNDS, DEFAULT_GOALS, DEFAULT_WEIGHTS
-    from ..plots.optimize_plots import plot_convergence, plot_pareto
-    from ..valve_optimization import optimize_valve
+    from flowdivider.plots.optimize_plots import plot_convergence, plot_pareto
+    from flowdivider.studies.objectives import DEFAULT_BOUNDS, DEFAULT_GOALS, DEFAULT_WEIGHTS
+    from flowdivider.studies.valve_optimization import optimize_valve
 
     rep.h2("5. Goal-attainment optimisation (Eq. 15): GA and Complex-RF side by side",
            "optimisation")

@@ -1,6 +1,6 @@
 """Goal-attainment optimisation of a valve design (paper Sec. 4, Eq. 15).
 
-Ties the design objectives (:mod:`flowdivider.objectives`) to the optimisers
+Ties the design objectives (:mod:`flowdivider.studies.objectives`) to the optimisers
 (:mod:`flowdivider.optimize`): Complex-RF, the GA, or both side by side on one shared
 evaluation cache as the paper did, and optionally an NSGA-II Pareto front of the same
 three goal objectives with the goal-attainment optimum marked on it.
@@ -14,9 +14,9 @@ from typing import Any
 
 import numpy as np
 
-from .design import ValveDesign
-from .errors import ParameterError
-from .objectives import (
+from flowdivider.design import ValveDesign
+from flowdivider.errors import ParameterError
+from flowdivider.studies.objectives import (
     DEFAULT_BOUNDS,
     DEFAULT_GOALS,
     DEFAULT_WEIGHTS,
@@ -90,8 +90,8 @@ def optimize_valve(*, algorithm: str = "both", names: tuple[str, ...] = tuple(DE
                    out: str | Path | None = None, resume: bool = False,
                    progress: bool = False, pareto_budget: int = 0) -> ValveOptimization:
     """Minimise Eq. 15's ``max |lambda|`` over ``names`` within ``bounds``."""
-    from .optimize import minimize, minimize_both
-    from .optimize.nsga import pareto_front
+    from flowdivider.optimize import minimize, minimize_both
+    from flowdivider.optimize.nsga import pareto_front
 
     if algorithm not in ALGORITHMS:
         raise ParameterError(f"algorithm = {algorithm!r} is not one of {', '.join(ALGORITHMS)}")

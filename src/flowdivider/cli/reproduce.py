@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import argparse
 
-from ._common import positive_int
+from flowdivider.cli._common import positive_int
 
 
 def register(sub: argparse._SubParsersAction, parents: list) -> None:
@@ -28,9 +28,9 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
 
 
 def run(args: argparse.Namespace) -> tuple[dict, str]:
-    from ..errors import ParameterError
-    from ..report import ReproduceConfig, reproduce
-    from ..simulate import BACKENDS
+    from flowdivider.errors import ParameterError
+    from flowdivider.report import ReproduceConfig, reproduce
+    from flowdivider.simulation import BACKENDS
 
     if args.backend not in BACKENDS:
         raise ParameterError(f"--backend {args.backend!r} is not one of {', '.join(BACKENDS)}")

@@ -4,7 +4,7 @@ Exit status: 0 success; 1 a physical/numerical failure (:class:`SolverError`);
 2 bad input (unknown option, out-of-range value, malformed file), always with one
 line on stderr that starts with ``error:``; 130 interrupted.
 
-Each subcommand lives in ``flowdivider/commands/<name>.py`` and exposes
+Each subcommand lives in ``flowdivider/cli/<name>.py`` and exposes
 ``register(subparsers, parents)``; it sets ``func`` on its parser to a function
 ``run(args) -> (result_dict, human_text)``.
 """
@@ -16,7 +16,7 @@ import importlib
 import sys
 from collections.abc import Sequence
 
-from .errors import ParameterError, SolverError
+from flowdivider.errors import ParameterError, SolverError
 
 COMMANDS = (
     "ratio",
@@ -38,7 +38,7 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from . import __version__
+    from flowdivider import __version__
 
     common = _Parser(add_help=False)
     common.add_argument("--json", action="store_true",
@@ -49,9 +49,9 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMANDS:
         try:
-            mod = importlib.import_module(f".commands.{name}", __package__)
+            mod = importlib.import_module(f"flowdivider.cli.{name}")
         except ModuleNotFoundError as e:  # a command not built yet
-            if e.name and e.name.endswith(f"commands.{name}"):
+            if e.name and e.name.endswith(f"cli.{name}"):
                 continue
             raise
         mod.register(sub, [common])
@@ -59,7 +59,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from .commands._common import emit, print_error
+    from flowdivider.cli._common import emit, print_error
 
     args = None
     try:

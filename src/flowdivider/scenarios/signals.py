@@ -16,8 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 from numba.extending import register_jitable
 
-from .errors import ParameterError
-from .validate import finite, finite_array
+from flowdivider.errors import ParameterError
+from flowdivider.validate import finite, finite_array
 
 
 class Signal(ABC):

@@ -24,9 +24,9 @@ from collections.abc import Sequence
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .. import model as m
-from ..errors import SolverError
-from ..inputs import Segment, interp_inputs
+from flowdivider import model as m
+from flowdivider.errors import SolverError
+from flowdivider.scenarios.signals import Segment, interp_inputs
 
 #: default tolerances shared by both backends: relative 1e-6, absolute 1e-6 of each
 #: state's typical magnitude (1 nm for x, 1 Pa for pressures)

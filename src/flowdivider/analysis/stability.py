@@ -61,18 +61,16 @@ stability); Phillips & Harbor, *Feedback Control Systems* (2000), sec. 7.3 (Rout
 from __future__ import annotations
 
 import math
-import sys
-import types
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from fractions import Fraction
 
 import numpy as np
 
-from . import model as m
-from .design import ValveDesign
-from .errors import ParameterError, SolverError
-from .validate import finite, finite_array, in_range, positive
+from flowdivider import model as m
+from flowdivider.design import ValveDesign
+from flowdivider.errors import ParameterError, SolverError
+from flowdivider.validate import finite, finite_array, in_range, positive
 
 #: states of the linear valve model (the 11-state model without the load lags)
 LIN_STATES = m.STATE_NAMES[: m.S_PB2 + 1]
@@ -234,8 +232,8 @@ def linearize(
     -------
     Linearization
     """
-    from .sizing import size_design
-    from .steady import solve_steady
+    from flowdivider.sizing import size_design
+    from flowdivider.steady import solve_steady
 
     d = design or ValveDesign.paper_optimum()
     eff = effects or m.Effects()
@@ -656,7 +654,7 @@ def load_orifice_areas(design: ValveDesign, phi_frac: float, Qs: float,
     (the orifice equation, paper Eqs. 1-2, to tank), with the desired branch flows
     ``Q_L1d, Q_L2d`` of Eq. 6 at ``phi_frac`` and ``Qs`` (identical fixed orifices).
     """
-    from .steady import desired_flows
+    from flowdivider.steady import desired_flows
 
     positive("load_pressure", load_pressure, "Pa")
     q1, q2 = desired_flows(positive("Qs", Qs, "m^3/s"),
@@ -971,17 +969,3 @@ def _zero_crossings(t: np.ndarray, r: np.ndarray, hyst: float) -> np.ndarray:
     with np.errstate(divide="ignore", invalid="ignore"):
         tz = np.where(r1 != r0, t0 + (t1 - t0) * (0.0 - r0) / (r1 - r0), t1)
     return tz
-
-
-class _CallableModule(types.ModuleType):
-    """``flowdivider.stability`` is both this module and the top-level function
-    ``fd.stability`` (``flowdivider.__init__`` maps the name lazily).  Once the module
-    has been imported, Python binds the package attribute ``stability`` to the module,
-    shadowing the function; making the module callable keeps ``fd.stability(design)``
-    working whichever way round the imports happened."""
-
-    def __call__(self, *args, **kwargs) -> StabilityResult:
-        return stability(*args, **kwargs)
-
-
-sys.modules[__name__].__class__ = _CallableModule

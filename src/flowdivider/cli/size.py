@@ -12,9 +12,9 @@ from __future__ import annotations
 
 import argparse
 
-from ..sizing import SIZING_UNITS, size_design
-from ..units import LPM, MM, MM2, MPA
-from ._common import add_design_args, load_design, table
+from flowdivider.cli._common import add_design_args, load_design, table
+from flowdivider.sizing import SIZING_UNITS, size_design
+from flowdivider.units import LPM, MM, MM2, MPA
 
 #: what each derived quantity is, for the text table (same order as ``Sizing``)
 DESCRIPTIONS = {

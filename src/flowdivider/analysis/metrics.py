@@ -34,9 +34,9 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from .errors import ParameterError
-from .steady import desired_flows
-from .validate import finite, finite_array, in_range, positive
+from flowdivider.errors import ParameterError
+from flowdivider.steady import desired_flows
+from flowdivider.validate import finite, finite_array, in_range, positive
 
 #: keys of :meth:`StepMetrics.to_dict` promised by the public interface
 METRIC_KEYS: tuple[str, ...] = (

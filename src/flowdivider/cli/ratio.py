@@ -18,10 +18,10 @@ from __future__ import annotations
 import argparse
 import math
 
-from ..steady import desired_flows, ideal_flow_ratio, ideal_phi_frac
-from ..units import LPM
-from ..validate import in_range, positive
-from ._common import finite_float, table
+from flowdivider.cli._common import finite_float, table
+from flowdivider.steady import desired_flows, ideal_flow_ratio, ideal_phi_frac
+from flowdivider.units import LPM
+from flowdivider.validate import in_range, positive
 
 #: the spool angles of the ratio table, phi/phi0 [-]
 TABLE_PHI_FRACS = tuple(round(0.05 * i, 2) for i in range(1, 20))

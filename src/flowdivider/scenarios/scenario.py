@@ -29,12 +29,12 @@ from typing import Any
 
 import numpy as np
 
-from . import model as m
-from .design import ValveDesign
-from .errors import ParameterError
-from .inputs import Constant, Ramp, Segment, Signal, Step, segments, stepper
-from .sizing import Sizing, fixed_orifice_area, size_design
-from .validate import in_range, positive
+from flowdivider import model as m
+from flowdivider.design import ValveDesign
+from flowdivider.errors import ParameterError
+from flowdivider.scenarios.signals import Constant, Ramp, Segment, Signal, Step, segments, stepper
+from flowdivider.sizing import Sizing, fixed_orifice_area, size_design
+from flowdivider.validate import in_range, positive
 
 SCENARIO_NAMES = ("standard", "rig", "ratio-step")
 

@@ -21,10 +21,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .errors import InputFileError, ParameterError
-from .metrics import METRIC_KEYS, StepMetrics, step_metrics
-from .units import flow_factor
-from .validate import finite_array
+from flowdivider.analysis.metrics import METRIC_KEYS, StepMetrics, step_metrics
+from flowdivider.errors import InputFileError, ParameterError
+from flowdivider.units import flow_factor
+from flowdivider.validate import finite_array
 
 REQUIRED_COLUMNS = ("t", "QL1", "QL2")
 OPTIONAL_COLUMNS = ("Qs",)
@@ -57,10 +57,10 @@ class Recording:
     qs_measured: bool = True
 
     def metrics(self, step_time: float, **kwargs) -> StepMetrics:
-        """:func:`flowdivider.metrics.step_metrics` of this recording.
+        """:func:`flowdivider.analysis.metrics.step_metrics` of this recording.
 
         The recorded ``Qs`` is used unless ``qs`` is passed; keyword arguments go to
-        :func:`~flowdivider.metrics.step_metrics`.
+        :func:`~flowdivider.analysis.metrics.step_metrics`.
         """
         kwargs.setdefault("qs", self.Qs if self.qs_measured else None)
         return step_metrics(self.t, self.QL1, self.QL2, step_time, **kwargs)
@@ -187,7 +187,7 @@ class Repeatability:
         Metrics of each recording (empty without a step time).
     metrics_mean, metrics_std : dict
         Mean and sample standard deviation (``ddof=1``) of each metric key of
-        :data:`flowdivider.metrics.METRIC_KEYS` over the recordings (empty without a
+        :data:`flowdivider.analysis.metrics.METRIC_KEYS` over the recordings (empty without a
         step time).
     """
 

@@ -8,8 +8,8 @@
 
 JSON keys: ``stable``, ``eigenvalues`` (``[re, im]`` pairs, 1/s),
 ``routh_hurwitz_stable``, ``agree`` and the details of
-:meth:`flowdivider.stability.StabilityResult.to_dict`; with ``--map`` also ``map``
-(columns and rows of :class:`flowdivider.stability.StabilityMap`); ``figures`` lists
+:meth:`flowdivider.analysis.stability.StabilityResult.to_dict`; with ``--map`` also ``map``
+(columns and rows of :class:`flowdivider.analysis.stability.StabilityMap`); ``figures`` lists
 the pictures written.  An unstable design is a result, not a failure: exit status 0
 with ``stable: false``.
 """
@@ -20,8 +20,14 @@ import argparse
 import math
 from pathlib import Path
 
-from ..errors import ParameterError
-from ._common import add_design_args, finite_float, load_design, positive_float, table
+from flowdivider.cli._common import (
+    add_design_args,
+    finite_float,
+    load_design,
+    positive_float,
+    table,
+)
+from flowdivider.errors import ParameterError
 
 #: the map's grid, relative to the operating point of the run
 MAP_PHI = (0.2, 0.35, 0.5, 0.65, 0.8)
@@ -30,7 +36,7 @@ MAP_P_REL = (0.5, 1.0, 1.5)
 
 
 def register(subparsers, parents) -> None:
-    from ..stability import FRICTION_MODES
+    from flowdivider.analysis.stability import FRICTION_MODES
 
     p = subparsers.add_parser(
         "stability", parents=parents,
@@ -67,7 +73,7 @@ def _fmt(v: float | None, spec: str = ".4g") -> str:
 
 
 def run(args: argparse.Namespace) -> tuple[dict, str]:
-    from ..stability import stability, stability_map
+    from flowdivider.analysis.stability import stability, stability_map
 
     design = load_design(args)
     if args.friction == "describing" and args.x_amp is None:
@@ -130,7 +136,7 @@ def run(args: argparse.Namespace) -> tuple[dict, str]:
         if not all(smap.solved):
             lines.append("points marked '-' have no equilibrium (see note)")
     if out_dir is not None:
-        from ..plots.stability_plots import plot_eigenvalues, plot_stability_map
+        from flowdivider.plots.stability_plots import plot_eigenvalues, plot_stability_map
 
         figures.append(str(plot_eigenvalues(smap if smap is not None else res,
                                             out_dir / "eigenvalues.png")))

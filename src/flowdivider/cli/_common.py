@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ParameterError
+from flowdivider.errors import ParameterError
 
 
 def print_error(e: BaseException) -> None:
@@ -61,7 +61,7 @@ def add_design_args(p: argparse.ArgumentParser) -> None:
 
 
 def load_design(args: argparse.Namespace):
-    from ..design import ValveDesign
+    from flowdivider.design import ValveDesign
 
     d = ValveDesign.from_toml(args.design) if getattr(args, "design", None) else ValveDesign()
     return d.with_overrides(getattr(args, "set", []))

@@ -7,9 +7,9 @@ from pathlib import Path
 import numpy as np
 from numba import njit
 
-from .. import model as m
-from ..steady import _ideal_guess_core
-from .fast import _model_sources, _stamp, _tag, _tagged, source_key
+from flowdivider import model as m
+from flowdivider.simulation.fast import _model_sources, _stamp, _tag, _tagged, source_key
+from flowdivider.steady import _ideal_guess_core
 
 _NS, _NO = m.N_STATES, m.N_OUTPUTS
 

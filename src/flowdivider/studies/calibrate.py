@@ -28,9 +28,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..design import ValveDesign
-from ..paperdata import TABLE4, TABLE5, RigRow
-from ..scenarios import RIG_PILOT_FRACTION, RIG_VOLUME_FACTOR, rig_test
+from flowdivider.design import ValveDesign
+from flowdivider.scenarios.scenario import RIG_PILOT_FRACTION, RIG_VOLUME_FACTOR, rig_test
+from flowdivider.studies.paperdata import TABLE4, TABLE5, RigRow
 
 PARAMS = ("friction_scale", "pilot_fraction", "volume_factor")
 DEFAULTS = {"friction_scale": 1.0, "pilot_fraction": RIG_PILOT_FRACTION,
@@ -51,7 +51,7 @@ class RowResult:
 def simulate_row(row: RigRow, values: dict | None = None, *, design: ValveDesign | None = None,
                  backend: str = "fast", phi_frac: float = 0.5) -> RowResult:
     """The rig scenario at one table row with the assumed parameters ``values``."""
-    from ..simulate import simulate
+    from flowdivider.simulation import simulate
 
     v = {**DEFAULTS, **(values or {})}
     d = design or ValveDesign()
@@ -147,7 +147,7 @@ def assumed_parameter_influence(row: RigRow, rel_step: float = 0.2, *,
     for name in ("tau_load", "P_L0"):
         sc_base = rig_test(dP_fixed=row.dP_fixed, dP_L=row.dP_L, Qs=row.Qs)
         val = getattr(sc_base, name) * (1 + rel_step)
-        from ..simulate import simulate
+        from flowdivider.simulation import simulate
 
         res = simulate(d0, rig_test(dP_fixed=row.dP_fixed, dP_L=row.dP_L, Qs=row.Qs,
                                     **{name: val}), backend=backend)

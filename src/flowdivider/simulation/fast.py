@@ -3,7 +3,7 @@ r"""The compiled simulation core: an adaptive Rosenbrock integrator (Rodas4) in 
 Everything that runs per step is compiled (``numba.njit(cache=True)``): the model
 right-hand side (:func:`flowdivider.model.model_eval`, the same function the scipy
 reference integrates), the input interpolation (the arithmetic of
-:func:`flowdivider.inputs.interp_inputs`),
+:func:`flowdivider.scenarios.signals.interp_inputs`),
 a finite-difference Jacobian, a hand LU, the Rodas4 stages, the step-size controller and
 the dense output.  Python only validates the arguments, packs the segments into flat
 arrays, and wraps the results.
@@ -58,9 +58,8 @@ import numba
 import numpy as np
 from numba.extending import register_jitable
 
-from ..errors import ParameterError
-from ..inputs import Segment
-from ..model import (
+from flowdivider.errors import ParameterError
+from flowdivider.model import (
     N_INPUTS,
     N_OUTPUTS,
     N_PARAMS,
@@ -83,6 +82,7 @@ from ..model import (
     U_QS,
     model_eval,
 )
+from flowdivider.scenarios.signals import Segment
 
 __all__ = [
     "STATUS_MESSAGES",
@@ -268,7 +268,7 @@ def _lu_solve(A, piv, b):
 
 @register_jitable
 def _interp(t, T, U, u):
-    """:func:`flowdivider.inputs.interp_inputs` in scalar loops: the same arithmetic, so
+    """:func:`flowdivider.scenarios.signals.interp_inputs` in scalar loops: the same arithmetic, so
     bitwise the same inputs (``k = searchsorted(T, t) - 1``, ``U[k] + w (U[k+1] - U[k])``),
     but it compiles in a fraction of the time (numba's array expressions are costly to
     compile); ``tests/test_fast_core.py`` checks the equality."""
@@ -935,7 +935,8 @@ def run_fast(y0: np.ndarray, p: np.ndarray, segs: list[Segment], t_out: np.ndarr
     y0 : (N_STATES,) initial state (SI, ``model.S_*`` layout)
     p : (N_PARAMS,) parameters (:func:`flowdivider.model.build_params`)
     segs : list of Segment
-        Contiguous time segments with continuous inputs (:func:`flowdivider.inputs.segments`).
+        Contiguous time segments with continuous inputs
+        (:func:`flowdivider.scenarios.signals.segments`).
         The integration restarts (new step size, new Jacobian) at each ``t0``.
     t_out : (nt,) non-decreasing output times [s] inside ``[segs[0].t0, segs[-1].t1]``.
         A time on a segment boundary gets the state at the end of the earlier segment.

@@ -23,8 +23,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .design import ValveDesign
-from .errors import FlowDividerError, ParameterError
+from flowdivider.design import ValveDesign
+from flowdivider.errors import FlowDividerError, ParameterError
 
 OBJECTIVE_NAMES = ("steady_state_error", "dynamic_error", "pressure_loss", "stability")
 #: goals F_i* (project defaults; the paper gives none): %E_ss [%], |E_CUDY| [m^3],
@@ -67,9 +67,9 @@ class DesignEvaluation:
 def evaluate_design(design: ValveDesign, scenario=None, backend: str = "fast"
                     ) -> DesignEvaluation:
     """Simulate ``scenario`` (default: the standard test) and linearise at the nominal point."""
-    from .scenarios import standard_test
-    from .simulate import simulate
-    from .stability import stability
+    from flowdivider.analysis.stability import stability
+    from flowdivider.scenarios.scenario import standard_test
+    from flowdivider.simulation import simulate
 
     try:
         res = simulate(design, scenario or standard_test(), backend=backend)
@@ -138,7 +138,7 @@ class ValveObjective:
                                                                       strict=True)})
 
     def evaluate(self, x: np.ndarray) -> DesignEvaluation:
-        from .scenarios import get_scenario
+        from flowdivider.scenarios.scenario import get_scenario
 
         try:
             d = self.design(x)

@@ -9,9 +9,15 @@ from __future__ import annotations
 
 import argparse
 
-from ..errors import ParameterError
-from ..metrics import METRIC_KEYS
-from ._common import finite_float, fraction_closed, positive_float, positive_int, table
+from flowdivider.analysis.metrics import METRIC_KEYS
+from flowdivider.cli._common import (
+    finite_float,
+    fraction_closed,
+    positive_float,
+    positive_int,
+    table,
+)
+from flowdivider.errors import ParameterError
 
 _CLI_NAMES = {"step_time": "--step-time", "t_cum": "--t-cum", "band": "--band",
               "ss_window": "--ss-window", "qs": "--qs", "phi_frac": "--phi-frac",
@@ -69,7 +75,7 @@ def _cli_message(e: ParameterError, source: str) -> ParameterError:
 
 
 def _fmt_row(key: str, v: float) -> tuple[str, str]:
-    from ..units import LITRE
+    from flowdivider.units import LITRE
 
     if key in ("ecu", "ecuss", "ecudy"):
         return f"{v / LITRE:.5g} L", f"{v:.5g} m^3"
@@ -92,8 +98,8 @@ _LABELS = {
 
 
 def run(args: argparse.Namespace):
-    from ..measured import read_response_csv, repeatability
-    from ..units import flow_factor
+    from flowdivider.analysis.measured import read_response_csv, repeatability
+    from flowdivider.units import flow_factor
 
     factor = flow_factor(args.unit)
     files = list(args.files)
@@ -149,7 +155,7 @@ def run(args: argparse.Namespace):
                      f"t = {s['t_max_std_QL1']:.4g} s, QL2 {s['max_std_QL2']:.4g} m^3/s at "
                      f"t = {s['t_max_std_QL2']:.4g} s")
     if args.plot:
-        from ..plots.metrics_plots import plot_error_shading, plot_repeatability
+        from flowdivider.plots.metrics_plots import plot_error_shading, plot_repeatability
 
         if rep is None:
             out = plot_error_shading(recs[0].t, recs[0].QL1, recs[0].QL2, mets[0], args.plot)

@@ -37,7 +37,7 @@ The objectives
 --------------
 ``steady_state_error`` (``%E_ss``, Eq. 8), ``dynamic_error`` (``|E_CUDY|``, Eq. 12) and
 ``pressure_loss`` (drop in the more loaded branch) from the standard test, as in
-:func:`flowdivider.objectives.evaluate_design`.  ``stability`` is a demand ("D" in
+:func:`flowdivider.studies.objectives.evaluate_design`.  ``stability`` is a demand ("D" in
 Table 1): more of it is worth nothing, so the meaningful quality is the *margin* to
 instability.  It is measured by the least damping ratio of the linearisation,
 ``zeta_min = min_k (-Re lambda_k / |lambda_k|)`` [-], which is 0 on the stability
@@ -105,10 +105,10 @@ from typing import Any
 
 import numpy as np
 
-from .design import ValveDesign
-from .errors import ParameterError, SolverError
-from .objectives import OBJECTIVE_NAMES
-from .paperdata import HOQ_PARAMETERS, HOQ_WEIGHTS, TABLE1, TABLE2_PARAMETERS
+from flowdivider.design import ValveDesign
+from flowdivider.errors import ParameterError, SolverError
+from flowdivider.studies.objectives import OBJECTIVE_NAMES
+from flowdivider.studies.paperdata import HOQ_PARAMETERS, HOQ_WEIGHTS, TABLE1, TABLE2_PARAMETERS
 
 METHODS = ("oat", "morris", "sobol")
 RULES = ("relative", "absolute")
@@ -196,7 +196,7 @@ class ValveFunction:
     :meth:`ValveDesign.with_values` (so the design's validation applies: a refused
     variant raises :class:`ParameterError`).  Returns ``(%E_ss [%], |E_CUDY| [m^3],
     pressure loss [Pa], zeta_min [-])`` from
-    :func:`flowdivider.objectives.evaluate_design`; a failed evaluation raises
+    :func:`flowdivider.studies.objectives.evaluate_design`; a failed evaluation raises
     :class:`SolverError` with its message.
     """
 
@@ -204,7 +204,7 @@ class ValveFunction:
     backend: str = "fast"
 
     def __call__(self, values: Mapping[str, float]) -> tuple[float, ...]:
-        from .objectives import evaluate_design
+        from flowdivider.studies.objectives import evaluate_design
 
         design = self.base.with_values(**values)
         ev = evaluate_design(design, backend=self.backend)
@@ -554,7 +554,7 @@ class HouseOfQuality:
 
     def to_text(self) -> str:
         """The matrix the paper's way (computed / Table 1), sensitivities, agreement."""
-        from .commands._common import table
+        from flowdivider.cli._common import table
 
         h = self.settings.get("rel_step")
         what = {"oat": "one at a time, central differences",

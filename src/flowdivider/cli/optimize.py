@@ -6,7 +6,7 @@ import argparse
 import json
 from pathlib import Path
 
-from ._common import add_design_args, jsonable, load_design, positive_int
+from flowdivider.cli._common import add_design_args, jsonable, load_design, positive_int
 
 
 def register(sub: argparse._SubParsersAction, parents: list) -> None:
@@ -47,7 +47,7 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
 
 
 def _pairs(items: list[str], what: str) -> dict[str, float]:
-    from ..errors import ParameterError
+    from flowdivider.errors import ParameterError
 
     out = {}
     for it in items:
@@ -62,10 +62,10 @@ def _pairs(items: list[str], what: str) -> dict[str, float]:
 
 
 def run(args: argparse.Namespace) -> tuple[dict, str]:
-    from ..errors import ParameterError
-    from ..scenarios import SCENARIO_NAMES
-    from ..simulate import BACKENDS
-    from ..valve_optimization import ALGORITHMS, optimize_valve, parse_bounds
+    from flowdivider.errors import ParameterError
+    from flowdivider.scenarios.scenario import SCENARIO_NAMES
+    from flowdivider.simulation import BACKENDS
+    from flowdivider.studies.valve_optimization import ALGORITHMS, optimize_valve, parse_bounds
 
     if args.algorithm not in ALGORITHMS:
         raise ParameterError(f"--algorithm {args.algorithm!r} is not one of "
@@ -101,7 +101,7 @@ def run(args: argparse.Namespace) -> tuple[dict, str]:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
         (out / "valve_optimization.json").write_text(json.dumps(jsonable(d), indent=1) + "\n")
-        from ..plots.optimize_plots import plot_convergence, plot_pareto
+        from flowdivider.plots.optimize_plots import plot_convergence, plot_pareto
 
         plot_convergence(res.runs, out / "convergence.png", names, [bounds[n] for n in names])
         if res.pareto is not None:

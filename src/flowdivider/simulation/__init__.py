@@ -10,19 +10,18 @@ equilibrium of the inputs at ``t = 0`` and restart at every input discontinuity.
 from __future__ import annotations
 
 import sys
-import types
 from collections.abc import Sequence
 from dataclasses import dataclass, fields
 
 import numpy as np
 
-from .. import model as m
-from ..design import ValveDesign
-from ..errors import ParameterError, SolverError
-from ..scenarios import Prepared, Scenario, standard_test
-from ..steady import static_equilibrium
-from .reference import ATOL, RTOL, run_reference
-from .result import SimulationResult
+from flowdivider import model as m
+from flowdivider.design import ValveDesign
+from flowdivider.errors import ParameterError, SolverError
+from flowdivider.scenarios.scenario import Prepared, Scenario, standard_test
+from flowdivider.simulation.reference import ATOL, RTOL, run_reference
+from flowdivider.simulation.result import SimulationResult
+from flowdivider.steady import static_equilibrium
 
 BACKENDS = ("fast", "scipy")
 
@@ -59,7 +58,7 @@ def _oscillation(t: np.ndarray, e: np.ndarray, t_after: float, floor: float) -> 
     peak-to-peak is within the floor is settled without further analysis (the detector
     would say the same: its detrended amplitude cannot exceed the raw one by more than
     the trend, which is inside that peak-to-peak too)."""
-    from ..stability import detect_oscillation
+    from flowdivider.analysis.stability import detect_oscillation
 
     tail = e[t >= t_after]
     if tail.size and float(np.ptp(tail)) <= floor:
@@ -77,8 +76,8 @@ def _initial_state(prep: Prepared, compiled: bool) -> np.ndarray:
     """The settled state at t = 0: the compiled Newton solve (fast backend) from the
     ideal-model guess, falling back to scipy's MINPACK solve (always, for the reference)."""
     if compiled:
-        from ._outputs import guesses_nb
-        from .fast import equilibrium_fast
+        from flowdivider.simulation._outputs import guesses_nb
+        from flowdivider.simulation.fast import equilibrium_fast
 
         y, ok = equilibrium_fast(guesses_nb(prep.p[None, :], prep.u0[None, :])[0], prep.p,
                                  prep.u0)
@@ -89,7 +88,7 @@ def _initial_state(prep: Prepared, compiled: bool) -> np.ndarray:
 
 def series(prep: Prepared, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Inputs ``U`` and algebraic outputs ``out`` along a state history (compiled)."""
-    from ._outputs import inputs_at, outputs_series_nb
+    from flowdivider.simulation._outputs import inputs_at, outputs_series_nb
 
     U = inputs_at(prep.segs, prep.signals, prep.t_out)
     return U, outputs_series_nb(Y, prep.p, U)
@@ -99,7 +98,7 @@ def finish(prep: Prepared, Y: np.ndarray, backend: str, stats: dict,
            effects: m.Effects | None, with_metrics: bool = True,
            U_out: tuple[np.ndarray, np.ndarray] | None = None) -> SimulationResult:
     """Outputs, settled values, metrics and the oscillation check for a state history."""
-    from ..metrics import pressure_loss, step_metrics
+    from flowdivider.analysis.metrics import pressure_loss, step_metrics
 
     t = prep.t_out
     U, out = U_out if U_out is not None else series(prep, Y)
@@ -161,7 +160,7 @@ def simulate(design: ValveDesign | None = None, scenario: Scenario | None = None
     if backend == "scipy":
         Y, stats = run_reference(y0, prep.p, prep.segs, prep.t_out, rtol, atol, where=where)
     else:
-        from .fast import run_fast
+        from flowdivider.simulation.fast import run_fast
 
         run = run_fast(y0, prep.p, prep.segs, prep.t_out, rtol, atol)
         if run.status != 0:
@@ -285,8 +284,8 @@ def _load_flows(prep: Prepared, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Inputs, and an outputs array in which only the load-flow columns are filled (the
     batch summaries read no other): ``Q_L = Cd A_L f(P_L - P_c)`` (paper Eq. 2, the
     model's load law, the same ``orifice_flow`` as ``model_eval``)."""
-    from ..physics import orifice_flow
-    from ._outputs import inputs_at
+    from flowdivider.physics import orifice_flow
+    from flowdivider.simulation._outputs import inputs_at
 
     U = inputs_at(prep.segs, prep.signals, prep.t_out)
     p = prep.p
@@ -301,14 +300,14 @@ def _load_flows(prep: Prepared, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 def _fast_launch(preps, status, messages, rtol, atol, parallel, executor, rows=False):
     """Initial equilibria of a chunk (compiled Newton, scipy fallback), then its
     integration submitted to ``executor``; returns what :func:`_fast_collect` needs."""
-    from .fast import equilibrium_fast_batch, run_fast_batch
+    from flowdivider.simulation.fast import equilibrium_fast_batch, run_fast_batch
 
     idx = list(preps)
     if not idx:
         return None
     P = np.array([preps[i].p for i in idx])
     Ub = np.array([preps[i].u0 for i in idx])
-    from ._outputs import guesses_nb
+    from flowdivider.simulation._outputs import guesses_nb
 
     Y0, ok = equilibrium_fast_batch(guesses_nb(P, Ub), P, Ub)
     for k, i in enumerate(idx):
@@ -355,9 +354,9 @@ def _fast_collect(job, status, messages, done, backend, effects, metrics, rows=F
 
 def _summaries_rows(preps, idx, run, batch, so, status, messages, done, backend) -> None:
     """The summaries of a chunk at once: the same settled windows, metrics (vectorised
-    :func:`~flowdivider.metrics.step_metrics_rows`) and oscillation check as
+    :func:`~flowdivider.analysis.metrics.step_metrics_rows`) and oscillation check as
     :func:`finish`, without building a SimulationResult per design."""
-    from ..metrics import step_metrics_rows
+    from flowdivider.analysis.metrics import step_metrics_rows
 
     good = []
     for j, k in enumerate(run):
@@ -409,18 +408,3 @@ def _summaries_rows(preps, idx, run, batch, so, status, messages, done, backend)
         done(i, {"scenario": preps[i].scenario.name, "backend": backend, "metrics": mt,
                  "initial": ini[r], "final": fin[r], "stable": not osc["oscillating"],
                  "oscillation": osc, "stats": {"n_steps": int(batch.n_steps[j])}})
-
-
-class _CallableModule(types.ModuleType):
-    """``flowdivider.simulate`` is both this subpackage and the function ``fd.simulate``.
-
-    Importing the subpackage binds the package attribute ``simulate`` to the module,
-    shadowing the lazily mapped function; a callable module keeps
-    ``fd.simulate(design, scenario)`` working whichever import happened first.
-    """
-
-    def __call__(self, *args, **kwargs) -> SimulationResult:
-        return simulate(*args, **kwargs)
-
-
-sys.modules[__name__].__class__ = _CallableModule

@@ -10,7 +10,7 @@
 JSON keys: ``objectives`` (``steady_state_error``, ``dynamic_error``, ``pressure_loss``,
 ``stability``), ``parameters`` (the paper's names), ``scores`` (objectives x
 parameters, integers 0-4), ``sensitivities``, ``paper_table1``, ``agreement`` and the
-rest of :meth:`flowdivider.sensitivity.HouseOfQuality.to_dict`; ``files`` lists what
+rest of :meth:`flowdivider.studies.sensitivity.HouseOfQuality.to_dict`; ``files`` lists what
 was written.  With ``--out DIR``: ``hoq.csv``, ``hoq.png`` and ``hoq.json`` there.
 Failed evaluations are reported in the result (``failures``), not as an error.
 """
@@ -21,8 +21,14 @@ import argparse
 import json
 from pathlib import Path
 
-from ..errors import ParameterError
-from ._common import add_design_args, jsonable, load_design, positive_float, positive_int
+from flowdivider.cli._common import (
+    add_design_args,
+    jsonable,
+    load_design,
+    positive_float,
+    positive_int,
+)
+from flowdivider.errors import ParameterError
 
 
 def _seed(text: str) -> int:
@@ -36,8 +42,8 @@ def _seed(text: str) -> int:
 
 
 def register(subparsers, parents) -> None:
-    from ..paperdata import HOQ_PARAMETERS
-    from ..sensitivity import BACKENDS, DEFAULT_N, METHODS, RULES
+    from flowdivider.studies.paperdata import HOQ_PARAMETERS
+    from flowdivider.studies.sensitivity import BACKENDS, DEFAULT_N, METHODS, RULES
 
     p = subparsers.add_parser(
         "sensitivity", parents=parents,
@@ -74,7 +80,7 @@ def register(subparsers, parents) -> None:
 
 
 def run(args: argparse.Namespace) -> tuple[dict, str]:
-    from ..sensitivity import house_of_quality
+    from flowdivider.studies.sensitivity import house_of_quality
 
     if not 0.0 < args.rel_step < 1.0:
         raise ParameterError(f"--rel-step {args.rel_step:g} is outside the accepted range "
@@ -93,7 +99,7 @@ def run(args: argparse.Namespace) -> tuple[dict, str]:
     text = hoq.to_text()
     files: list[str] = []
     if args.out:
-        from ..plots.hoq_plots import plot_hoq
+        from flowdivider.plots.hoq_plots import plot_hoq
 
         d = Path(args.out)
         d.mkdir(parents=True, exist_ok=True)

@@ -9,8 +9,8 @@ from typing import Any
 
 import numpy as np
 
-from .. import model as m
-from ..design import ValveDesign
+from flowdivider import model as m
+from flowdivider.design import ValveDesign
 
 
 @dataclass(frozen=True)
@@ -88,6 +88,6 @@ class SimulationResult:
 
     def plot(self, path: str | Path) -> Path:
         """Flows and pressures versus time (paper Figs. 5, 9, 10), PNG or SVG by suffix."""
-        from ..plots.response import plot_response
+        from flowdivider.plots.response import plot_response
 
         return plot_response(self, path)

@@ -6,7 +6,13 @@ import argparse
 import json
 from pathlib import Path
 
-from ._common import add_design_args, finite_float, jsonable, load_design, positive_float
+from flowdivider.cli._common import (
+    add_design_args,
+    finite_float,
+    jsonable,
+    load_design,
+    positive_float,
+)
 
 
 def register(sub: argparse._SubParsersAction, parents: list) -> None:
@@ -37,8 +43,8 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
 
 
 def build_scenario(args: argparse.Namespace, design):
-    from ..errors import ParameterError
-    from ..scenarios import get_scenario
+    from flowdivider.errors import ParameterError
+    from flowdivider.scenarios.scenario import get_scenario
 
     opts: dict = {}
     name = args.scenario
@@ -62,9 +68,9 @@ def build_scenario(args: argparse.Namespace, design):
 
 
 def run(args: argparse.Namespace) -> tuple[dict, str]:
-    from ..errors import ParameterError
-    from ..model import Effects
-    from ..simulate import BACKENDS, simulate
+    from flowdivider.errors import ParameterError
+    from flowdivider.model import Effects
+    from flowdivider.simulation import BACKENDS, simulate
 
     if args.backend not in BACKENDS:
         raise ParameterError(f"--backend {args.backend!r} is not one of {', '.join(BACKENDS)}")
@@ -88,7 +94,7 @@ def run(args: argparse.Namespace) -> tuple[dict, str]:
 
 
 def _text(res, result: dict) -> str:
-    from ..units import BAR, LPM
+    from flowdivider.units import BAR, LPM
 
     lines = [f"scenario {res.scenario.name} ({res.backend} backend): {res.scenario.description}",
              ""]

@@ -1,1 +1,0 @@
-"""One module per ``flowdivider`` subcommand (see :mod:`flowdivider.cli`)."""
