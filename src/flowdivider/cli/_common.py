@@ -6,11 +6,10 @@ import argparse
 import json
 import math
 import sys
-from typing import Any
-
-import numpy as np
 
 from flowdivider.errors import ParameterError
+from flowdivider.files import jsonable
+from flowdivider.text import table
 
 
 def print_error(e: BaseException) -> None:
@@ -67,45 +66,11 @@ def load_design(args: argparse.Namespace):
     return d.with_overrides(getattr(args, "set", []))
 
 
-def jsonable(obj: Any) -> Any:
-    """Convert numpy scalars/arrays, tuples and dataclasses to JSON-ready values."""
-    import dataclasses
-
-    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
-        return {k: jsonable(v) for k, v in dataclasses.asdict(obj).items()}
-    if isinstance(obj, dict):
-        return {str(k): jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return jsonable(obj.tolist())
-    if isinstance(obj, (np.bool_, bool)):
-        return bool(obj)
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        v = float(obj)
-        return v if math.isfinite(v) else None
-    return obj
-
-
 def emit(args: argparse.Namespace, result: dict, text: str | None) -> None:
     if getattr(args, "json", False):
         sys.stdout.write(json.dumps(jsonable(result), allow_nan=False) + "\n")
     elif text:
         sys.stdout.write(text.rstrip("\n") + "\n")
-
-
-def table(rows: list[tuple[str, ...]], header: tuple[str, ...] | None = None) -> str:
-    """A plain aligned text table."""
-    all_rows = ([header] if header else []) + rows
-    widths = [max(len(str(r[i])) for r in all_rows) for i in range(len(all_rows[0]))]
-    lines = []
-    for j, r in enumerate(all_rows):
-        lines.append("  ".join(str(c).ljust(w) for c, w in zip(r, widths, strict=True)).rstrip())
-        if header and j == 0:
-            lines.append("  ".join("-" * w for w in widths))
-    return "\n".join(lines)
 
 
 __all__ = [

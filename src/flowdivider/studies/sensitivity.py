@@ -554,7 +554,7 @@ class HouseOfQuality:
 
     def to_text(self) -> str:
         """The matrix the paper's way (computed / Table 1), sensitivities, agreement."""
-        from flowdivider.cli._common import table
+        from flowdivider.text import table
 
         h = self.settings.get("rel_step")
         what = {"oat": "one at a time, central differences",
