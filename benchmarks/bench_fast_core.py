@@ -1,4 +1,4 @@
-"""Speed of the compiled Rodas4 core (``flowdivider.simulation.fast``) - a building block.
+"""Speed of the compiled core (``simulation.rodas4`` bound to the valve in ``simulation.fast``).
 
 Plain script::
 
@@ -42,7 +42,7 @@ from flowdivider import model, sizing, steady
 from flowdivider.design import ValveDesign
 from flowdivider.errors import ParameterError
 from flowdivider.scenarios import signals as inputs
-from flowdivider.simulation import fast
+from flowdivider.simulation import _packing, fast, rodas4
 
 
 def standard_case(design: ValveDesign | None = None, n_out: int = 1001) -> dict:
@@ -68,17 +68,17 @@ def bench_single(repeat: int = 20) -> dict:
         fast.run_fast(c["y0"], c["p"], c["segs"], c["t_out"])
         times.append(time.perf_counter() - t0)
     # the bare kernel: what a caller that packs once would pay
-    packed = fast._pack_segments([c["segs"]], model.N_INPUTS)
+    packed = _packing.pack_segments([c["segs"]], model.N_INPUTS)
     Y = np.empty((1, c["t_out"].size, model.N_STATES))
-    info = np.zeros((1, 8))
+    info = np.zeros((1, rodas4.N_INFO))
     args = (c["y0"][None].copy(), c["p"][None].copy(), *packed, c["t_out"], 1e-6,
             fast.DEFAULT_ATOL.copy(), model.STATE_SCALE.copy(), 500_000, np.inf, False, Y,
             info)
-    fast._MODEL.kernel(0, 1, *args)
+    fast.MODEL_INTEGRATOR.kernel(0, 1, *args)
     kt = []
     for _ in range(repeat):
         t0 = time.perf_counter()
-        fast._MODEL.kernel(0, 1, *args)
+        fast.MODEL_INTEGRATOR.kernel(0, 1, *args)
         kt.append(time.perf_counter() - t0)
     return {"median_s": float(np.median(times)), "min_s": float(np.min(times)),
             "kernel_median_s": float(np.median(kt)), "status": r.status,
@@ -152,7 +152,7 @@ def bench_batch(n: int = 1000, n_out: int = 1001, seed: int = 1) -> dict:
         res[f"{key}_median_steps"] = float(np.median(b.n_steps))
     res["result_MiB"] = b.Y.nbytes / 2**20
     res["peak_rss_MiB"] = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
-    res["workers"] = fast._n_workers()
+    res["workers"] = _packing.n_workers()
     return res
 
 

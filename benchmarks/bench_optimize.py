@@ -3,6 +3,11 @@ on Eq. 15, thousands of evaluations, on all local cores, with each backend.
 
     python benchmarks/bench_optimize.py --budget 1000            # print
     python benchmarks/bench_optimize.py --budget 1000 --readme   # and rewrite README
+    python benchmarks/bench_optimize.py --overhead               # evaluator cost alone
+
+``--overhead`` times :class:`flowdivider.optimize.Evaluator` (runner, exact-key cache,
+bookkeeping) on the sphere, whose own cost is ~1 us: microseconds per evaluation,
+serial and on a 2-process pool, one candidate per batch (Complex-RF) and 50 (the GA).
 """
 
 from __future__ import annotations
@@ -31,13 +36,38 @@ def run(backend: str, budget: int, workers: int | None) -> tuple[float, object]:
         shutil.rmtree(out, ignore_errors=True)
 
 
+def overhead(workers: int, batch: int, n: int, repeat: int = 3) -> float:
+    """Best of ``repeat``: evaluator time per evaluation [us] for ``n`` distinct points."""
+    import numpy as np
+
+    from flowdivider.optimize import Evaluator
+    from flowdivider.optimize.testfunctions import sphere
+
+    X = np.random.default_rng(0).random((n, 5))
+    best = float("inf")
+    for _ in range(repeat):
+        with Evaluator(sphere, workers=workers) as ev:
+            ev.evaluate(X[:batch] + 10.0)  # start the pool outside the timing
+            t = time.perf_counter()
+            for i in range(0, n, batch):
+                ev.evaluate(X[i:i + batch])
+            best = min(best, (time.perf_counter() - t) / n * 1e6)
+    return best
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--budget", type=int, default=1000, help="evaluations per optimiser")
     ap.add_argument("--workers", type=int, default=None)
     ap.add_argument("--backends", default="scipy,fast")
     ap.add_argument("--readme", action="store_true")
+    ap.add_argument("--overhead", action="store_true", help="time the evaluator alone")
     a = ap.parse_args()
+    if a.overhead:
+        for workers, batch in [(1, 1), (1, 50), (2, 1), (2, 50)]:
+            us = overhead(workers, batch, 4000 if workers == 1 else 1000)
+            print(f"workers={workers} batch={batch:2d}: {us:7.1f} us per evaluation")
+        return
     rows = []
     for backend in a.backends.split(","):
         wall, res = run(backend, a.budget, a.workers)

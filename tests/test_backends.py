@@ -15,7 +15,13 @@ import pytest
 
 import flowdivider as fd
 from flowdivider.scenarios.scenario import ratio_step, rig_test, standard_test
-from flowdivider.simulation import simulate, simulate_batch
+from flowdivider.simulation import (
+    BACKENDS,
+    STATS_KEYS,
+    RunStatus,
+    simulate,
+    simulate_batch,
+)
 from flowdivider.studies.objectives import DEFAULT_BOUNDS
 
 METRICS = ("ess_percent", "ecu", "ecuss", "ecudy", "ecudy_percent", "pressure_loss")
@@ -74,11 +80,33 @@ def test_batch_equals_single_runs_and_reports_failures():
     batch = simulate_batch([*good, bad], standard_test(), backend="fast", keep_series=True)
     for d, r in zip(good, batch.results[:2], strict=True):
         single = simulate(d, standard_test(), backend="fast")
-        # the batch starts from the compiled equilibrium solve, the single run from
-        # scipy's: initial states differ at ~1e-9, the creeping spool carries it to ~1e-5
+        # both start from the compiled equilibrium solve and run the same kernel and
+        # summary code: equal to rounding (tests/test_metrics_rows.py checks every key)
         assert r.metrics["ess_percent"] == pytest.approx(single.metrics["ess_percent"],
-                                                         rel=1e-4)
+                                                         rel=1e-9)
     assert batch.ok.tolist() == [True, True, False]
+    assert batch.codes[2] is RunStatus.REFUSED
     assert batch.results[2] is None
     assert "bridge" in batch.messages[2]
     assert np.isnan(batch.metric("ess_percent")[2])
+
+
+def test_stats_have_the_same_keys_on_every_backend():
+    """``stats``: the keys of STATS_KEYS on every backend, single run or batch; a value a
+    backend cannot tell is None, the others are counts (wall time in seconds)."""
+    prep = standard_test().prepare()
+    for backend in BACKENDS:
+        st = simulate(None, standard_test(), backend=backend).stats
+        assert tuple(st) == STATS_KEYS, backend
+        assert st["n_segments"] == len(prep.segs)
+        assert st["n_rhs"] > st["n_jac"] >= 1  # each Jacobian costs n_states evaluations
+        assert st["wall_time"] > 0.0
+        for k in ("n_steps", "n_rejected", "n_lu"):
+            assert st[k] is None or (isinstance(st[k], int) and st[k] >= 0), (backend, k)
+        row = simulate_batch([fd.ValveDesign.paper_optimum()], standard_test(),
+                             backend=backend).summaries[0]["stats"]
+        assert tuple(row) == STATS_KEYS, backend
+    fast = simulate(None, standard_test(), backend="fast").stats
+    ref = simulate(None, standard_test(), backend="scipy").stats
+    assert fast["n_steps"] > 0 and fast["n_lu"] is None      # Rodas4 counts steps
+    assert ref["n_steps"] is None and ref["n_lu"] > 0        # solve_ivp counts LUs

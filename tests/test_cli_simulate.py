@@ -40,6 +40,24 @@ def test_out_writes_timeseries_metrics_and_plot(tmp_path, capsys):
     assert (out / "response.png").stat().st_size > 10_000
 
 
+def test_rig_runs_the_design_given_on_the_command_line(capsys):
+    # the rig's plumbing volumes and pilot line follow the simulated design (scenario
+    # factors, not values frozen from another design): the CLI with --set equals the
+    # library call on the same design, and differs from the default design's run
+    import flowdivider as fd
+
+    argv = ["simulate", "--scenario", "rig", "--set", "V_s=1e-4", "--set", "r=0.012",
+            "--json"]
+    assert main(argv) == 0
+    got = json.loads(capsys.readouterr().out)["metrics"]
+    d = fd.ValveDesign().with_values(V_s=1e-4, r=0.012)
+    ref = fd.simulate(d, fd.rig_test()).metrics
+    default = fd.simulate(fd.ValveDesign(), fd.rig_test()).metrics
+    for k in ("ess_percent", "ecudy", "settling_time"):
+        assert got[k] == pytest.approx(ref[k], rel=1e-12, abs=1e-15), k
+    assert got["ess_percent"] != pytest.approx(default["ess_percent"], rel=1e-3)
+
+
 @pytest.mark.parametrize("argv, needle", [
     (["--scenario", "nosuch"], "scenario"),
     (["--phi-frac", "1.5"], "phi_frac"),

@@ -9,23 +9,48 @@ import pytest
 
 from flowdivider.design import HOQ_PARAMETERS, OPTIMISED, ValveDesign, parameter_table_markdown
 from flowdivider.errors import InputFileError, ParameterError
+from flowdivider.units import MM, MPA
 
 
-def test_paper_optimum_equals_table3():
-    # Paper Table 3 (optimised) and Sec. 4 (fixed: delta = 3 um, t_rim = 0.8 mm), in SI.
+def test_paper_optimum_is_table3_and_the_fixed_values():
+    # paperdata stores Table 3 and the Sec. 4 fixed values (delta = 3 um, t_rim = 0.8 mm,
+    # "supplied by the intended manufacturer") apart from design.py's defaults, so a
+    # default that drifts from the paper fails here.  Both are SI, printed to 3 digits:
+    # exact equality is the right test.
+    from flowdivider.studies.paperdata import FIXED, TABLE3
+
     d = ValveDesign.paper_optimum()
-    assert d.r == pytest.approx(13.3e-3, rel=1e-12)
-    assert d.b == pytest.approx(1.35e-3, rel=1e-12)
-    assert d.dPt == pytest.approx(7.91e6, rel=1e-12)
-    assert d.PoPt == pytest.approx(0.886, rel=1e-12)
-    assert d.Fo == pytest.approx(0.421, rel=1e-12)
-    assert d.delta == pytest.approx(3e-6, rel=1e-12)
-    assert d.trim == pytest.approx(0.8e-3, rel=1e-12)
-    # the standard test's nominal point (Sec. 4): 60 L/min, both loads 10 MPa
-    assert d.Qs_nom == pytest.approx(1e-3) and d.PL_nom == pytest.approx(10e6)
+    assert set(TABLE3) == set(OPTIMISED)
+    for name, value in {**TABLE3, **FIXED}.items():
+        assert getattr(d, name) == pytest.approx(value, rel=1e-12), name
+    # the paper's text again, in its printed units: r 13.3 mm, b 1.35 mm, dPt 7.91 MPa,
+    # PoPt 0.886, Fo 0.421 (Table 3); delta 3 um, t_rim 0.8 mm (Sec. 4)
+    printed = {"r": (13.3, MM), "b": (1.35, MM), "dPt": (7.91, MPA), "PoPt": (0.886, 1.0),
+               "Fo": (0.421, 1.0), "delta": (3.0, 1e-6), "trim": (0.8, MM)}
+    for name, (value, unit) in printed.items():
+        assert getattr(d, name) == pytest.approx(value * unit, rel=1e-12), name
+    # the standard test's nominal point (Sec. 4): 1e-3 m^3/s (60 L/min), both loads 10 MPa
+    assert d.Qs_nom == pytest.approx(1e-3, rel=1e-12)
+    assert d.PL_nom == pytest.approx(10e6, rel=1e-12)
     assert d == ValveDesign()
     assert OPTIMISED == ("r", "b", "dPt", "PoPt", "Fo")
     assert set(HOQ_PARAMETERS) == set(OPTIMISED) | {"delta", "trim"}
+
+
+def test_paper_optimum_operating_point_by_hand():
+    # quantities derived from Table 3 by hand, so a wrong unit or a swapped field in the
+    # design shows: fixed-orifice drop P_o = PoPt dPt = 0.886 x 7.91 MPa = 7.00826 MPa,
+    # variable-orifice drop 0.114 x 7.91 MPa = 0.90174 MPa, supply pressure at the
+    # nominal point 10 + 7.91 = 17.91 MPa, spool end area pi r^2 = pi (13.3 mm)^2 =
+    # 5.5572e-4 m^2, branch flow Q_s/2 = 5e-4 m^3/s.
+    from flowdivider.sizing import size_design
+
+    s = size_design(ValveDesign.paper_optimum())
+    assert s.dP_o == pytest.approx(7.00826e6, rel=1e-12)
+    assert s.dP_v == pytest.approx(0.90174e6, rel=1e-9)
+    assert s.Ps_nom == pytest.approx(17.91e6, rel=1e-12)
+    assert s.A_e == pytest.approx(5.55716e-4, rel=1e-5)
+    assert s.Q_branch == pytest.approx(5e-4, rel=1e-12)
 
 
 def test_every_field_documented():

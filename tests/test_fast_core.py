@@ -1,14 +1,18 @@
-"""The compiled Rodas4 core (``flowdivider.simulation.fast``).
+"""The compiled core: the generic Rodas4 (``simulation.rodas4``), the valve binding
+(``simulation.fast``), the compiled Newton (``simulation._newton``) and the one input
+interpolator and equilibrium residual they share with the Python paths.
 
 1. The integrator on stiff problems with known solutions (Robertson, van der Pol with
    mu = 1000, a stiff linear system against the matrix exponential, stiff linear
    tracking of ramps and steps through segments, explicit time dependence), each with
-   its own small compiled right-hand side through :func:`make_integrator`.
-2. Failures are reported with a status and a time, never as silent NaN.
+   its own small compiled right-hand side through :func:`rodas4.make_integrator`.
+2. Failures are reported with a named status and a time, never as silent NaN.
 3. The valve model: the compiled right-hand side equals the Python ``model.rhs``;
    ``run_fast`` agrees with scipy's ``solve_ivp`` on ``model.rhs`` for the standard
    A_L1 step; the batch equals the single runs; the compiled equilibrium equals
-   ``steady.static_equilibrium``.
+   ``steady.static_equilibrium`` and both solve the one residual
+   ``steady.equilibrium_residual``; the one interpolator ``signals.interp_inputs``
+   gives bitwise the same inputs compiled and in Python.
 """
 
 from __future__ import annotations
@@ -28,7 +32,9 @@ from flowdivider.design import ValveDesign
 from flowdivider.errors import ParameterError
 from flowdivider.scenarios import signals as inputs
 from flowdivider.scenarios.signals import Segment
-from flowdivider.simulation import fast
+from flowdivider.simulation import _newton, _outputs, fast, rodas4
+from flowdivider.simulation._jit import source_key
+from flowdivider.simulation.rodas4 import STATUS_MESSAGES, Status
 
 # ---------------------------------------------------------------- small test problems
 # One compiled right-hand side serves every small problem (selected by p[0]), so the
@@ -61,8 +67,8 @@ def _problems(t, y, p, u, out, dy):
         dy[0] = y[0] * y[0]
 
 
-_BASE = fast.make_integrator(_problems, 1, 0, name="test problems",
-                             key=fast.source_key([__file__]))
+_BASE = rodas4.make_integrator(_problems, 1, 0, name="test problems",
+                               key=source_key([__file__]))
 
 
 def _integ(n_states: int, n_inputs: int = 0, time_dependent: bool = False):
@@ -85,8 +91,8 @@ def test_robertson_at_t40_matches_hairer_wanner():
     modest amplification (observed 2e-10 for y2); 1e-8 relative leaves room.
     """
     ref = np.array([7.1582706871941e-01, 9.1855347645578e-06, 2.8416374574583e-01])
-    r = fast.integrate(_integ(3), [1.0, 0.0, 0.0], [ROBERTSON], _plain(0.0, 40.0), [0.0, 40.0],
-                       rtol=1e-9, atol=[1e-12, 1e-16, 1e-12])
+    r = rodas4.integrate(_integ(3), [1.0, 0.0, 0.0], [ROBERTSON], _plain(0.0, 40.0),
+                         [0.0, 40.0], rtol=1e-9, atol=[1e-12, 1e-16, 1e-12])
     assert r.status == 0, r.message
     np.testing.assert_allclose(r.Y[-1], ref, rtol=1e-8)
     assert r.n_steps < 5000
@@ -113,8 +119,8 @@ def test_van_der_pol_mu1000_period_matches_asymptotics():
     T_asym = (3.0 - 2.0 * math.log(2.0)) * mu + 3.0 * a * mu ** (-1.0 / 3.0) \
         - 2.0 / 3.0 * math.log(mu) / mu
     t_out = np.arange(0.0, 2500.0 + 1e-9, 0.01)
-    r = fast.integrate(_integ(2), [2.0, 0.0], [VDP, mu], _plain(0.0, 2500.0), t_out,
-                       rtol=1e-9, atol=1e-9)
+    r = rodas4.integrate(_integ(2), [2.0, 0.0], [VDP, mu], _plain(0.0, 2500.0), t_out,
+                         rtol=1e-9, atol=1e-9)
     assert r.status == 0, r.message
     y = r.Y[:, 0] - 1.5
     k = np.nonzero((y[:-1] > 0) & (y[1:] <= 0))[0]
@@ -141,8 +147,8 @@ def test_linear_stiff_system_matches_matrix_exponential():
     A = S @ D @ np.linalg.inv(S)
     y0 = np.array([1.0, -0.5, 0.25, 2.0, 1.0])
     t_out = np.linspace(0.0, 2.0, 4001)
-    r = fast.integrate(_integ(5), y0, np.r_[LINEAR, A.ravel()], _plain(0.0, 2.0), t_out,
-                       rtol=1e-7, atol=1e-10, jscale=1.0)
+    r = rodas4.integrate(_integ(5), y0, np.r_[LINEAR, A.ravel()], _plain(0.0, 2.0), t_out,
+                         rtol=1e-7, atol=1e-10, jscale=1.0)
     assert r.status == 0, r.message
     exact = np.array([scipy.linalg.expm(A * t) @ y0 for t in t_out])
     scale = np.abs(exact).max()
@@ -176,7 +182,8 @@ def test_tracking_ramp_and_step_through_segments():
     segs = inputs.segments(sig, 1.2)
     assert len(segs) == 2
     t_out = np.unique(np.r_[np.linspace(0.0, 1.2, 241), 0.8])
-    r = fast.integrate(_integ(1, 2), [0.5], [TRACKING, k], segs, t_out, rtol=1e-8, atol=1e-10)
+    r = rodas4.integrate(_integ(1, 2), [0.5], [TRACKING, k], segs, t_out, rtol=1e-8,
+                         atol=1e-10)
     assert r.status == 0, r.message
     pieces = [(0.0, 0.2, 0.0, 0.0), (0.2, 0.6, 0.0, 2.5), (0.6, 0.8, 1.0, 0.0),
               (0.8, 1.2, 3.0, 0.0)]
@@ -193,8 +200,8 @@ def test_explicit_time_dependence():
     rtol 1e-8: errors ~1e-8; bound 1e-6.
     """
     t_out = np.linspace(0.0, 3.0, 301)
-    r = fast.integrate(_integ(1, 0, True), [1.0], [EXPLICIT_T, 50.0], _plain(0.0, 3.0),
-                       t_out, rtol=1e-8, atol=1e-10)
+    r = rodas4.integrate(_integ(1, 0, True), [1.0], [EXPLICIT_T, 50.0], _plain(0.0, 3.0),
+                         t_out, rtol=1e-8, atol=1e-10)
     assert r.status == 0, r.message
     assert np.abs(r.Y[:, 0] - (np.sin(t_out) + np.exp(-50.0 * t_out))).max() < 1e-6
 
@@ -207,8 +214,8 @@ def test_tighter_tolerance_gives_smaller_error():
     exact = np.exp(np.outer(t_out, np.diag(A))) * y0
     errs = []
     for rtol in (1e-5, 1e-8):
-        r = fast.integrate(_integ(5), y0, np.r_[LINEAR, A.ravel()], _plain(0.0, 1.0), t_out,
-                           rtol=rtol, atol=rtol * 1e-3, jscale=1.0)
+        r = rodas4.integrate(_integ(5), y0, np.r_[LINEAR, A.ravel()], _plain(0.0, 1.0),
+                             t_out, rtol=rtol, atol=rtol * 1e-3, jscale=1.0)
         errs.append(np.abs(r.Y - exact).max())
     assert errs[1] < errs[0] / 100
 
@@ -219,9 +226,10 @@ def test_tighter_tolerance_gives_smaller_error():
 def test_blow_up_is_reported_with_its_time():
     """y' = y^2, y(0) = 1 blows up at t = 1 (y = 1/(1-t)): a status, the time, NaN only after."""
     t_out = np.linspace(0.0, 2.0, 201)
-    r = fast.integrate(_integ(1), [1.0], [BLOWUP], _plain(0.0, 2.0), t_out, rtol=1e-8,
-                       atol=1e-10)
-    assert r.status in (fast.ST_UNDERFLOW, fast.ST_NONFINITE)
+    r = rodas4.integrate(_integ(1), [1.0], [BLOWUP], _plain(0.0, 2.0), t_out, rtol=1e-8,
+                         atol=1e-10)
+    assert r.status in (Status.UNDERFLOW, Status.NONFINITE)
+    assert r.message.startswith(STATUS_MESSAGES[Status(r.status)])
     assert abs(r.t_fail - 1.0) < 1e-3
     assert f"t = {r.t_fail:.9g} s" in r.message
     before = t_out < 0.99
@@ -232,10 +240,31 @@ def test_blow_up_is_reported_with_its_time():
 def test_too_many_steps_is_reported(standard):
     r = fast.run_fast(standard["y0"], standard["p"], standard["segs"], standard["t_out"],
                       max_steps=20)
-    assert r.status == fast.ST_MAX_STEPS
+    assert r.status == Status.MAX_STEPS
     assert "too many steps" in r.message and "t = " in r.message
     assert 0.0 <= r.t_fail < 1.0
     assert r.n_steps + r.n_rejected == 20
+
+
+def test_status_codes_are_named_and_map_to_their_messages():
+    """Every status code is a :class:`Status` member with a module-level int twin (what
+    the kernels compare against), and :func:`rodas4.status_message` starts with its
+    :data:`STATUS_MESSAGES` text, then names the time of a failure (and the step size of
+    an underflow, the limit of a step budget)."""
+    assert [int(s) for s in Status] == [0, 1, 2, 3]
+    assert set(STATUS_MESSAGES) == set(Status)
+    twins = {"OK": rodas4.ST_OK, "UNDERFLOW": rodas4.ST_UNDERFLOW,
+             "MAX_STEPS": rodas4.ST_MAX_STEPS, "NONFINITE": rodas4.ST_NONFINITE}
+    for name, code in twins.items():
+        assert type(code) is int and Status[name] == code
+        assert fast.__dict__[f"ST_{name}"] == code  # still importable from fast
+    assert rodas4.status_message(Status.OK, 0.25, 1e-9, 20) == "ok"
+    for st in (Status.UNDERFLOW, Status.MAX_STEPS, Status.NONFINITE):
+        msg = rodas4.status_message(st, 0.25, 1e-9, 20)
+        assert msg.startswith(STATUS_MESSAGES[st]) and msg.endswith("at t = 0.25 s")
+    assert "h = 1e-09 s" in rodas4.status_message(Status.UNDERFLOW, 0.25, 1e-9, 20)
+    assert "max_steps = 20" in rodas4.status_message(Status.MAX_STEPS, 0.25, 1e-9, 20)
+    assert rodas4.status_message(7, 0.25) == "failure code 7 at t = 0.25 s"
 
 
 def test_bad_arguments_raise_parameter_error(standard):
@@ -363,15 +392,28 @@ def test_standard_step_matches_scipy_bdf(standard):
     assert dq.max() < 1e-3 * 1e-3
 
 
-@numba.njit(cache=True)
+@numba.njit(cache=False)  # not cached: it must always compile the current interpolator
 def _interp_compiled(t, T, U, u):
-    fast._interp(t, T, U, u)
+    inputs.interp_inputs(t, T, U, u)
 
 
-def test_compiled_interpolation_equals_interp_inputs():
-    """The kernel's input interpolation is ``inputs.interp_inputs`` (what the reference
-    backend calls) in scalar loops: bitwise the same inputs, at knots, between them and
-    outside the table."""
+def _interp_numpy(t, T, U):
+    """An independent statement of the interpolation (numpy's searchsorted)."""
+    if t <= T[0]:
+        return U[0].copy()
+    if t >= T[-1]:
+        return U[-1].copy()
+    k = int(np.searchsorted(T, t)) - 1
+    w = (t - T[k]) / (T[k + 1] - T[k])
+    return U[k] + w * (U[k + 1] - U[k])
+
+
+def test_one_interpolator_compiled_and_in_python_gives_bitwise_the_same_inputs():
+    """``signals.interp_inputs`` is the one interpolator: the reference backend calls it
+    from Python, the compiled integrator and ``_outputs.inputs_at`` inline it.  Compiled
+    and in Python it gives bitwise the same inputs (the same scalar operations), equal
+    to an independent numpy statement of ``U[k] + w (U[k+1] - U[k])`` too, at knots,
+    between them and outside the table."""
     rng = np.random.default_rng(3)
     for _ in range(50):
         K = int(rng.integers(2, 12))
@@ -384,6 +426,26 @@ def test_compiled_interpolation_equals_interp_inputs():
             inputs.interp_inputs(t, T, U, a)
             _interp_compiled(t, T, U, b)
             np.testing.assert_array_equal(a, b)
+            np.testing.assert_array_equal(a, _interp_numpy(t, T, U))
+    a = np.empty(model.N_INPUTS)
+    inputs.interp_inputs(np.nan, T, U, a)
+    assert np.all(np.isnan(a))
+
+
+def test_inputs_at_takes_right_values_at_jumps(standard):
+    """``_outputs.inputs_at`` (the output series' inputs) evaluates the same tables with
+    the same interpolator; a time on a jump gets the later segment's value."""
+    s = standard
+    U = _outputs.inputs_at(s["segs"], None, s["t_out"])
+    right = np.where((s["t_out"] < 0.4)[:, None], s["u0"], s["u1"])
+    np.testing.assert_array_equal(U, right)
+    sig = [inputs.Ramp(0.1, 0.3, 1e-3, 2e-3), inputs.Constant(0.5),
+           inputs.Step(0.2, 1e-6, 2e-6), inputs.Constant(1e-6), inputs.Constant(0.0),
+           inputs.Constant(0.0)]
+    segs = inputs.segments(sig, 0.5)
+    t = np.linspace(0.0, 0.5, 101)
+    want = np.array([[g.right(tk) for g in sig] for tk in t])
+    np.testing.assert_allclose(_outputs.inputs_at(segs, sig, t), want, rtol=1e-14, atol=0)
 
 
 def test_unresolved_unstable_mode_is_damped_unless_h_max_resolves_it():
@@ -457,6 +519,56 @@ def test_equilibrium_fast_matches_static_equilibrium(standard):
     y1, ok1 = fast.equilibrium_fast(Yg[0], P[0], U0[0])
     assert ok1
     np.testing.assert_array_equal(y1, Y[0])
+
+
+def test_one_equilibrium_residual_for_both_static_solvers(standard):
+    """``steady.equilibrium_residual`` is the residual of both static solvers: MINPACK in
+    ``steady.static_equilibrium`` calls it from Python, the compiled Newton inlines it.
+
+    Compiled and in Python it gives the same numbers at random scaled states, designs
+    (parameters scaled by 0.7-1.3, effects on and off), inputs and friction offsets:
+    roundoff of the same operations only (libm against numpy's scalar functions), so
+    1e-12 of max(|r_i|, 1) is ample (r_i = 1 is a net chamber inflow of Q_s, or 0.1 MPa
+    on the end area).  And each solver's equilibrium is a zero of the other's run of it.
+    """
+    assert _newton.equilibrium_residual is steady.equilibrium_residual
+    rng = np.random.default_rng(11)
+    s = standard
+    flags = [model.P_ON_FLOW, model.P_ON_FRIC, model.P_ON_LEAK, model.P_ON_DAMP,
+             model.P_ON_STOPS]
+    y = np.zeros(model.N_STATES)
+    dy = np.empty(model.N_STATES)
+    out = np.empty(model.N_OUTPUTS)
+    r_py = np.empty(steady.N_Z)
+    for _ in range(200):
+        p = s["p"] * rng.uniform(0.7, 1.3, s["p"].size)
+        p[flags] = rng.integers(0, 2, len(flags))
+        u = s["u0"] * rng.uniform(0.5, 2.0, model.N_INPUTS)
+        u[model.U_PHI] = rng.uniform(0.05, 0.95)
+        u[[model.U_PC1, model.U_PC2]] = rng.uniform(0.0, 5e6, 2)
+        zs = np.r_[rng.uniform(-1.2, 1.2) * s["design"].x_stop / steady.X_SCALE,
+                   rng.uniform(0.0, 25.0, steady.N_Z - 1)]
+        f_off = rng.uniform(-10.0, 10.0)
+        y[:] = 0.0
+        y[model.S_PC1], y[model.S_PC2] = u[model.U_PC1], u[model.U_PC2]
+        steady.equilibrium_residual(zs, p, u, f_off, y, dy, out, r_py)
+        r_c = _newton.equilibrium_residual_compiled(zs, p, u, f_off)
+        assert np.all(np.abs(r_c - r_py) <= 1e-12 * np.maximum(np.abs(r_py), 1.0))
+    # the static solve zeroes the compiled residual; the Newton, the Python one
+    ref = steady.static_equilibrium(s["p"], s["u0"])
+    zs_ref = ref[steady._Z_IDX] / steady.Z_SCALE
+    assert np.abs(_newton.equilibrium_residual_compiled(zs_ref, s["p"], s["u0"])).max() < 1e-9
+    y_n, ok = fast.equilibrium_fast(s["y0"] * 1.01, s["p"], s["u0"])
+    assert ok
+    y[:] = y_n
+    steady.equilibrium_residual(y_n[steady._Z_IDX] / steady.Z_SCALE, s["p"], s["u0"], 0.0,
+                                y, dy, out, r_py)
+    assert np.abs(r_py).max() < 1e-9
+    # with a held friction force: the static solve zeroes the compiled residual too
+    y_f = steady.static_equilibrium(s["p"], s["u0"], friction_offset=3.0)
+    zs_f = y_f[steady._Z_IDX] / steady.Z_SCALE
+    assert np.abs(_newton.equilibrium_residual_compiled(zs_f, s["p"], s["u0"], 3.0)).max() < 1e-9
+    assert abs(y_f[model.S_X] - ref[model.S_X]) > 1e-9  # the offset moved the spool
 
 
 def p_rate(p, u):

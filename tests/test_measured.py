@@ -221,6 +221,12 @@ def test_plot_repeatability(tmp_path):
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     svg = plot_repeatability(rep, tmp_path / "fig11.svg")
     assert "<svg" in svg.read_text()[:2000]
-    with pytest.raises(ParameterError, match="directory"):
-        plot_repeatability(rep, tmp_path / "missing" / "f.png")
+    # one rule for every figure (flowdivider.files.save_figure): a missing directory is
+    # created, a suffix other than .png/.svg is refused with the path in the message
+    made = plot_repeatability(rep, tmp_path / "missing" / "f.png")
+    assert made == tmp_path / "missing" / "f.png" and made.stat().st_size > 1000
+    bad = tmp_path / "f.jpg"
+    with pytest.raises(ParameterError, match=r"\.png or \.svg") as info:
+        plot_repeatability(rep, bad)
+    assert str(bad) in str(info.value) and not bad.exists()
     assert math.isfinite(rep.summary()["max_std_QL2"])

@@ -353,10 +353,19 @@ def test_percentages_are_plain_numbers(good):
     assert step_metrics(t, q1, q2, 0.4).ess_percent == pytest.approx(0.8, rel=1e-6)
 
 
-def test_desired_flows_match_steady_module():
+def test_desired_flows_are_eq6_by_hand():
+    # Eq. 6 at phi/phi0 = 0.3 with equal fixed orifices: k = QL1/QL2 = sqrt(phi0/phi - 1)
+    # = sqrt(0.7/0.3) = 1.527525; with Qs = 1e-3 m^3/s, QL1d = Qs k/(1 + k) =
+    # 1e-3 * 1.527525/2.527525 = 6.043561e-4 and QL2d = Qs/(1 + k) = 3.956439e-4 m^3/s
+    # (7 digits by hand, so rel 1e-6)
     t, q1, q2 = response(a=0.05 * QS)
-    m = step_metrics(t, q1, q2, 0.4, phi_frac=0.37)
-    assert (m.q_l1d, m.q_l2d) == pytest.approx(desired_flows(QS, 0.37), rel=1e-12)
+    m = step_metrics(t, q1, q2, 0.4, qs=1e-3, phi_frac=0.3)
+    assert m.q_l1d == pytest.approx(6.043561e-4, rel=1e-6)
+    assert m.q_l2d == pytest.approx(3.956439e-4, rel=1e-6)
+    assert m.flow_ratio == pytest.approx(1.527525, rel=1e-6)
+    # the flows are 50:50, so Eq. 8 counts the whole difference from the wanted split:
+    # (|5e-4 - 6.043561e-4| + |5e-4 - 3.956439e-4|)/1e-3 * 100 = 20.87122 %
+    assert m.ess_percent == pytest.approx(20.87122, rel=1e-6)
 
 
 # ---------------------------------------------------------------------------------------

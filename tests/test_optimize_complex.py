@@ -21,9 +21,14 @@ import numpy as np
 import pytest
 
 from flowdivider.errors import ParameterError
-from flowdivider.optimize import ComplexRF, minimize
+from flowdivider.optimize import ComplexRF, Evaluator, minimize
 from flowdivider.optimize.complex_rf import ALPHA, BETA, GAMMA
-from flowdivider.optimize.testfunctions import failing_sphere, rosenbrock, sphere
+from flowdivider.optimize.testfunctions import (
+    failing_sphere,
+    infeasible_sphere,
+    rosenbrock,
+    sphere,
+)
 
 SPHERE_BOUNDS = [(-5.0, 5.0)] * 5
 ROSEN_BOUNDS = [(-2.0, 2.0)] * 5
@@ -147,6 +152,28 @@ def test_failed_evaluations_are_retracted_not_accepted():
     assert res.failed > 0
     assert res.status == "converged", res.message
     assert res.fun < 2e-6
+
+
+def test_infeasible_points_are_never_accepted_and_the_minimum_is_found():
+    # infeasible_sphere raises Infeasible for x0 > 0.5 (value PENALTY + violation,
+    # 45 % of the box): Complex-RF must reject those points, whatever their value
+    res = minimize(infeasible_sphere, SPHERE_BOUNDS, budget=2000, seed=2)
+    assert res.failed > 0 and res.x[0] <= 0.5
+    assert res.status == "converged", res.message
+    assert res.fun < 2e-6
+    with Evaluator(infeasible_sphere) as ev:
+        opt = ComplexRF(SPHERE_BOUNDS, seed=2)
+        X = opt.ask()
+        opt.tell(X, ev.evaluate(X).F)
+        start_bad = X[:, 0] > 0.5
+        assert start_bad.any() and np.all(opt.raw[start_bad] >= opt.infeasible)
+        while not opt.done and opt.evaluations < 2000:
+            X = opt.ask()
+            opt.tell(X, ev.evaluate(X).F)
+            if opt.raw[start_bad].max() < opt.infeasible:
+                break  # every failed starting point has been replaced
+        # replaced first (they rank worst), by feasible points
+        assert opt.raw.max() < opt.infeasible and opt.points[:, 0].max() <= 0.5
 
 
 def test_noisy_objective_keeps_moving_with_forgetting():

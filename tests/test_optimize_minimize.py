@@ -8,7 +8,13 @@ import numpy as np
 import pytest
 
 from flowdivider.errors import ParameterError
-from flowdivider.optimize import OptimizeResult, minimize, minimize_both
+from flowdivider.optimize import (
+    ComplexRF,
+    GeneticAlgorithm,
+    OptimizeResult,
+    minimize,
+    minimize_both,
+)
 from flowdivider.optimize.testfunctions import rosenbrock, sphere
 
 BOUNDS = [(-5.0, 5.0)] * 3
@@ -84,3 +90,69 @@ def test_minimize_both_validates_too():
         minimize_both(sphere, BOUNDS, complex_options={"pop_size": 10})
     with pytest.raises(ParameterError, match="func = 3 must be callable"):
         minimize_both(3, BOUNDS)
+
+
+def test_an_algorithm_object_runs_like_its_name():
+    # an ask/tell instance is driven exactly as the same algorithm chosen by name
+    by_obj = minimize(sphere, BOUNDS, algorithm=ComplexRF(BOUNDS, seed=3, k=8), budget=300)
+    by_name = minimize(sphere, BOUNDS, algorithm="complex", budget=300, seed=3,
+                       options={"k": 8})
+    assert np.array_equal(by_obj.history, by_name.history)
+    assert (by_obj.algorithm, by_obj.seed, by_obj.fun) == ("complex", 3, by_name.fun)
+    ga = minimize(sphere, BOUNDS, algorithm=GeneticAlgorithm(BOUNDS, seed=2, pop_size=20),
+                  budget=100)
+    ref = minimize(sphere, BOUNDS, algorithm="ga", budget=100, seed=2,
+                   options={"pop_size": 20})
+    assert np.array_equal(ga.history, ref.history)
+
+
+class RandomSearch:
+    """The smallest thing satisfying the AskTell protocol: 10 uniform points a round."""
+
+    name = "random"
+
+    def __init__(self, bounds, seed):
+        self.lb, self.ub = np.asarray(bounds, dtype=float).T
+        self.rng = np.random.default_rng(seed)
+        self.status, self.message, self.best = "running", "", math.inf
+        self._X = None
+
+    @property
+    def done(self):
+        return self.best < 1.0
+
+    def ask(self):
+        if self._X is None:
+            self._X = self.lb + (self.ub - self.lb) * self.rng.random((10, self.lb.size))
+        return self._X
+
+    def tell(self, X, F):
+        self.best = min(self.best, float(np.min(F)))
+        self._X = None
+        if self.done:
+            self.status, self.message = "converged", "found f < 1"
+
+
+def test_any_ask_tell_object_is_accepted_and_stops_itself(tmp_path):
+    res = minimize(sphere, BOUNDS, algorithm=RandomSearch(BOUNDS, 0), budget=5000,
+                   out=tmp_path)
+    assert res.algorithm == "random" and res.status == "converged"
+    assert res.fun < 1.0 and res.evaluations % 10 == 0 and res.evaluations < 5000
+    import json
+
+    cfg = json.loads((tmp_path / "config.json").read_text())
+    assert cfg["algorithms"] == {"random": {"object": "test_optimize_minimize.RandomSearch"}}
+
+
+@pytest.mark.parametrize(
+    ("algorithm", "options", "match"),
+    [
+        (object(), None, "nor an ask/tell object"),
+        (ComplexRF(BOUNDS), {"k": 7}, "options apply to an algorithm given by name"),
+        (ComplexRF([(-1.0, 1.0)] * 3), None, "built for other bounds"),
+        (ComplexRF(BOUNDS, infeasible=1e12), None, "failed evaluations would look feasible"),
+    ],
+)
+def test_bad_algorithm_objects_are_refused(algorithm, options, match):
+    with pytest.raises(ParameterError, match=match):
+        minimize(sphere, BOUNDS, algorithm=algorithm, options=options, budget=10)

@@ -1,4 +1,4 @@
-"""Parallel evaluation (flowdivider.optimize.evaluate): same seed, same result everywhere.
+"""Parallel evaluation (flowdivider.optimize.runners, .evaluate): same seed, same result everywhere.
 
 Candidate batches depend only on the seed and values come back in the order they
 were asked, so a run with 1 worker, 2 local processes or a Dask cluster must give
@@ -8,14 +8,26 @@ bit-identical results (same machine, same function, same floating point).
 from __future__ import annotations
 
 import os
-import time
 
 import numpy as np
 import pytest
 
 from flowdivider.errors import ParameterError
-from flowdivider.optimize import Evaluator, minimize, minimize_both, read_log
-from flowdivider.optimize.testfunctions import failing_sphere, process_id, sphere
+from flowdivider.optimize import PENALTY, Evaluator, minimize, minimize_both, read_log
+from flowdivider.optimize.runners import (
+    DaskRunner,
+    ProcessRunner,
+    Runner,
+    SerialRunner,
+    make_runner,
+)
+from flowdivider.optimize.testfunctions import (
+    exit_process,
+    failing_sphere,
+    infeasible_sphere,
+    process_id,
+    sphere,
+)
 
 BOUNDS = [(-5.0, 5.0)] * 4
 
@@ -84,11 +96,10 @@ def test_pool_spreads_work_over_worker_processes():
         assert set(ev.evaluate(X).F.tolist()) == {float(os.getpid())}
 
 
-def test_unreachable_scheduler_is_refused_quickly():
-    t0 = time.perf_counter()
+@pytest.mark.timeout(60)  # a connection attempt that ignored ``timeout`` would hang here
+def test_unreachable_scheduler_is_refused():
     with pytest.raises(ParameterError, match=r"scheduler = 'tcp://127.0.0.1:9'.*cannot connect"):
         minimize(sphere, BOUNDS, scheduler="tcp://127.0.0.1:9", timeout=2.0)
-    assert time.perf_counter() - t0 < 10.0
     with pytest.raises(ParameterError, match="scheduler address"):
         minimize(sphere, BOUNDS, scheduler="127.0.0.1:8786")
 
@@ -149,3 +160,73 @@ def test_progress_goes_to_stderr(capsys):
     assert out == ""
     assert "optimize:" in err and "/50 evaluations" in err and "best" in err
     assert err.strip().splitlines()[-1].endswith("done")
+
+
+# ---------------------------------------------------------------------- runners
+def _failing_at_3(i):
+    if i == 3:
+        raise ZeroDivisionError("item 3")
+    return i * i
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_runner_map_imap_and_errors(workers):
+    with make_runner(workers) as runner:
+        assert isinstance(runner, Runner)
+        assert type(runner) is (SerialRunner if workers == 1 else ProcessRunner)
+        assert runner.workers == workers
+        items = [float(i) for i in range(7)]
+        assert runner.map(abs, [-x for x in items]) == items  # item order
+        pairs = list(runner.imap(abs, [-x for x in items]))
+        assert sorted(pairs) == list(enumerate(items))  # each index once, any order
+        assert runner.map(abs, []) == []
+        # an exception raised by func propagates; the runner stays usable
+        with pytest.raises(ZeroDivisionError, match="item 3"):
+            runner.map(_failing_at_3, range(6))
+        assert runner.map(_failing_at_3, [2]) == [4]
+
+
+@pytest.mark.timeout(120)
+def test_dead_worker_propagates_and_the_next_call_gets_a_new_pool():
+    with ProcessRunner(2) as runner:
+        with pytest.raises(Exception, match="terminated abruptly|BrokenProcessPool"):
+            runner.map(exit_process, [np.zeros(1)] * 2)
+        pids = runner.map(process_id, [np.zeros(1)] * 4)
+        assert os.getpid() not in pids
+
+
+@pytest.mark.timeout(120)
+def test_dead_worker_is_a_penalised_evaluation_not_a_crash():
+    X = np.array([[0.0], [1.0]])
+    with Evaluator(exit_process, workers=2, penalty=1e6) as ev:
+        res = ev.evaluate(X)
+        assert res.status == ("error", "error") and res.F.tolist() == [1e6, 1e6]
+        assert ev.evaluate([[3.0]]).status == ("error",)
+    with Evaluator(sphere, runner=ProcessRunner(2)) as ev:  # a runner handed in is used
+        assert ev.evaluate(X).F.tolist() == [0.0, 1.0]
+
+
+def test_make_runner_validates():
+    with pytest.raises(ParameterError, match=r"workers = 0 is outside the accepted range"):
+        make_runner(0)
+    with pytest.raises(ParameterError, match="scheduler address"):
+        make_runner(scheduler="localhost:8786")
+
+
+def test_dask_runner(dask_cluster):
+    with DaskRunner(dask_cluster) as runner:
+        assert isinstance(runner, Runner) and runner.workers == 2
+        assert runner.map(abs, [-1.0, 2.0, -3.0]) == [1.0, 2.0, 3.0]
+        with pytest.raises(ZeroDivisionError, match="item 3"):
+            runner.map(_failing_at_3, range(5))
+
+
+@pytest.mark.parametrize("workers", [1, 2])
+def test_infeasible_points_get_the_penalty_plus_their_violation(workers, tmp_path):
+    X = np.array([[0.0, 1.0], [1.5, 0.0]])
+    with Evaluator(infeasible_sphere, workers=workers, out=tmp_path) as ev:
+        res = ev.evaluate(X)
+    assert res.status == ("ok", "infeasible")
+    assert res.F.tolist() == [1.0, PENALTY + 1.0]
+    rows = sorted(read_log(tmp_path), key=lambda r: r["index"])
+    assert rows[1]["status"] == "infeasible" and "x[0] > 0.5" in rows[1]["error"]

@@ -8,6 +8,8 @@ What is proved, and against what:
   central difference is exact for exponents 0, 1 and 2 (``((1+h)^2 - (1-h)^2)/(2h) = 2``),
   so ``F = a x^2 y`` must give 2 and 1 to rounding; the one-sided fallback gives
   ``(1 - (1-h)^2)/h = 2 - h`` exactly;
+* every registered method's own sample/analyse pair on a power law, whose elasticities
+  are its exponents, and the registry's refusal of an unknown name;
 * Morris and Sobol' through the wrapper on a linear model (exact elementary effects,
   closed-form total indices) and on the Ishigami function, against SALib's own
   regression values (SALib ``tests/test_regression.py``: ``mu_star`` of ``x2`` =
@@ -37,10 +39,14 @@ from flowdivider.studies.objectives import OBJECTIVE_NAMES
 from flowdivider.studies.paperdata import HOQ_PARAMETERS, TABLE1
 from flowdivider.studies.sensitivity import (
     ABSOLUTE_EDGES,
+    METHOD_REGISTRY,
+    METHODS,
     RELATIVE_EDGES,
     PowerLaw,
+    Problem,
     compare_scores,
     evaluate_many,
+    get_method,
     house_of_quality,
     paper_scores,
     score_matrix,
@@ -179,6 +185,54 @@ def test_missing_cell_and_failing_nominal():
                          objectives=("F",), workers=1)
 
 
+# ------------------------------------------- each method's sample/analyse pair
+
+_E = np.array(((2, 1, 0), (0, 1, 0.5), (1, -1, 2)), float)
+_H = 1e-3
+#: |S - e| allowed at h = 1e-3 (elasticities of order 1; the 0-4 bins are half a
+#: decade wide, so all of these are far inside one bin):
+#: oat: the central-difference remainder e (e-1) (e-2) h^2 / 6, at most h^2 here (e = -1);
+#: morris: first order in h: the other parameters sit up to +-h off nominal and the
+#:   grid step is 4h/3, so |S - |e|| <= (sum |e| + |e - 1|) h ~ 4h;
+#: sobol: the same O(h) non-linearity plus the Saltelli/Jansen estimator's error with
+#:   256 scrambled Sobol' base samples on a model that is additive to O(h): 1e-2.
+_TOLERANCE = {"oat": 2 * _H**2, "morris": 4 * _H, "sobol": 1e-2}
+
+
+@pytest.mark.parametrize("name", list(METHOD_REGISTRY))
+def test_each_method_recovers_power_law_elasticities(name):
+    # F1 = 3 x^2 y, F2 = 5 y z^0.5, F3 = x z^2 / y: the elasticities are the exponents
+    f = PowerLaw(("x", "y", "z"), tuple(map(tuple, _E)), (3.0, 5.0, 1.0))
+    x0 = {"x": 2.0, "y": 0.7, "z": 1.3}
+    m = get_method(name)
+    assert m.name == name
+    problem = Problem.around(x0, _H)
+    n = m.check_n(None)
+    X = m.sample(problem, n, 3)
+    assert X.shape[1] == 3
+    Y = np.array([f(row) for row in problem.rows(X)])
+    S, details = m.analyse(problem, X, Y, np.array(f(x0)), 3)
+    assert S.shape == _E.shape
+    np.testing.assert_allclose(np.abs(S), np.abs(_E), rtol=0, atol=_TOLERANCE[name])
+    # a parameter an objective does not depend on has no effect at all, exactly
+    assert np.all(S[_E == 0] == 0)
+    if name == "oat":  # OAT keeps the sign of the effect
+        assert np.all(np.sign(S) == np.sign(_E))
+
+
+def _linear_stub(values):
+    return (values["x"],)
+
+
+def test_unknown_method_is_refused_naming_the_choices():
+    assert METHODS == tuple(METHOD_REGISTRY) == ("oat", "morris", "sobol")
+    with pytest.raises(ParameterError, match="'fourier' is not one of oat, morris, sobol"):
+        get_method("fourier")
+    with pytest.raises(ParameterError, match="oat, morris, sobol"):
+        house_of_quality(method="fourier", func=_linear_stub, nominal={"x": 1.0},
+                         parameters=("x",), objectives=("F",), workers=1)
+
+
 # ------------------------------------------------- Morris / Sobol' via the wrapper
 
 _A = (2.0, -1.0, 0.5)
@@ -259,6 +313,43 @@ def test_process_pool_matches_serial_and_reports_failures():
     assert serial == pooled
     assert serial[0] == ((4.0, 16.0), "") and serial[2] == ((3.0, 81.0), "")
     assert serial[1][0] is None and "non-finite" in serial[1][1]
+
+
+def test_progress_lines_go_to_stderr(capsys):
+    f = PowerLaw(("x", "y"), ((1.0, 2.0),))
+    house_of_quality(func=f, nominal={"x": 1.0, "y": 2.0}, parameters=("x", "y"),
+                     objectives=("F",), workers=1, progress=True)
+    out, err = capsys.readouterr()
+    assert out == ""
+    # the nominal point, then the 2 D = 4 OAT rows (the last line is never throttled)
+    assert "sensitivity: 1/1 evaluations" in err and "sensitivity: 4/4 evaluations" in err
+
+
+def _die(values):
+    """Kills the worker process that runs it (a crash no exception handler sees)."""
+    import os
+
+    os._exit(3)
+
+
+def test_runner_is_used_and_a_dead_worker_is_a_recorded_failure():
+    from flowdivider.optimize.runners import make_runner
+
+    f = PowerLaw(("x", "y"), ((0.5, 1.0), (2.0, 0.0)))
+    rows = [{"x": float(k), "y": 2.0} for k in range(1, 9)]
+    with make_runner(2) as runner:
+        assert evaluate_many(f, rows, 2, runner=runner) == evaluate_many(f, rows, 2,
+                                                                         workers=1)
+        # a dead worker: every row it left unanswered is a failure with the reason
+        lost = evaluate_many(_die, rows, 1, runner=runner)
+        assert all(v is None and "BrokenProcessPool" in msg for v, msg in lost)
+        # the runner recovers: the same house on it as in this process
+        kw = dict(func=f, nominal={"x": 4.0, "y": 2.0}, parameters=("x", "y"),
+                  objectives=("F1", "F2"), method="morris", n=4, seed=2)
+        pooled = house_of_quality(runner=runner, **kw)
+    serial = house_of_quality(workers=1, **kw)
+    np.testing.assert_array_equal(pooled.sensitivities, serial.sensitivities)
+    assert pooled.settings["workers"] == 2
 
 
 # ------------------------------------------------------------- paper comparison

@@ -1,6 +1,6 @@
 """The dynamic model through its scenarios (issue 3's acceptance points).
 
-The reference backend (scipy Radau) is used here; tests/test_fast_backend.py checks the
+The reference backend (scipy Radau) is used here; tests/test_backends.py checks the
 compiled backend against it.
 """
 

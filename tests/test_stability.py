@@ -1,4 +1,5 @@
-"""Tests of flowdivider.analysis.stability, its command and its figures.
+"""Tests of flowdivider.analysis.stability (and the modules it gathers: linearization,
+friction_linear, routh, stability_map, oscillation), its command and its figures.
 
 The designs:
 
@@ -30,8 +31,15 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from flowdivider import model as m
+from flowdivider.analysis.friction_linear import friction_slope
+from flowdivider.analysis.linearization import (
+    linearize_state,
+    operating_point,
+    scenario_operating_point,
+)
 from flowdivider.analysis.stability import (
     characteristic_polynomial,
+    damp,
     detect_oscillation,
     linearize,
     numerical_jacobian,
@@ -42,6 +50,10 @@ from flowdivider.analysis.stability import (
 from flowdivider.cli.main import main
 from flowdivider.design import ValveDesign
 from flowdivider.errors import ParameterError
+from flowdivider.physics import friction_force
+from flowdivider.scenarios import rig_test, standard_test
+from flowdivider.simulation import simulate
+from flowdivider.steady import static_equilibrium
 
 UNSTABLE_SET = {"F_c": 0.0, "F_s": 0.0, "L_lands": 1e-5, "V_b0": 3e-4, "dPt": 15e6,
                 "PoPt": 0.6, "h_g": 0.5e-3}
@@ -154,6 +166,170 @@ def test_to_dict_is_json(table3):
     back = json.loads(text)
     assert back["stable"] is True and back["routh_hurwitz_stable"] is True
     assert len(back["eigenvalues"]) == 9 and all(len(e) == 2 for e in back["eigenvalues"])
+
+
+# ------------------------------------------------------------------ a given state
+
+
+def _notch_flow_gain(p, y, branch):
+    r"""``d(dPL_i/dt)/dx`` [Pa/(m s)] in closed form: ``beta/V_L * dQ_vi/dx``.
+
+    Flow gain of a metering orifice (Merritt 1967, sec. 5.2: ``K_q = C_d w sqrt(2 dp /
+    rho)``) with the model's regularised orifice law (``dp / (dp^2 + p_cr^2)^(1/4)``
+    in place of ``sqrt(dp)``) and the area gradient of ``n`` semicircular notches of
+    radius ``R_n`` uncovered to ``h``: ``w = dA/dh = 2 n sqrt(h (2 R_n - h))`` (the
+    chord of the circular segment).  Opening ``h = h0 + x`` for orifice 1 and
+    ``h0 - x`` for orifice 2 (which ``x > 0`` closes: negative gain).
+    """
+    sign = 1.0 if branch == 1 else -1.0
+    pa, pl = (m.S_PA1, m.S_PL1) if branch == 1 else (m.S_PA2, m.S_PL2)
+    h = p[m.P_H0] + sign * y[m.S_X]
+    w = 2.0 * p[m.P_NN] * math.sqrt(h * (2.0 * p[m.P_RN] - h))
+    dp = y[pa] - y[pl]
+    q_gain = p[m.P_CD] * w * math.sqrt(2.0 / p[m.P_RHO]) * dp / (dp**2 + p[m.P_PCR]**2) ** 0.25
+    return sign * p[m.P_BETA] / p[m.P_VL] * q_gain
+
+
+def test_linearize_state_at_the_design_point_is_linearize():
+    """The standard test's initial point (``Scenario.prepare``, then the static
+    equilibrium of that prepared problem) is the design point: the linearisation of
+    that given state is ``linearize(design)``.  Same equations and the same
+    equilibrium solver, only ``p`` and ``u`` are assembled by the scenario (load
+    orifices ``A_L * Qs/Qs_nom``): equal up to rounding, so 1e-12 relative (the
+    difference Jacobian's own error, ~1e-10, does not enter: it is the same on both
+    sides)."""
+    d = ValveDesign.paper_optimum()
+    prep = standard_test().prepare(d)
+    y = static_equilibrium(prep.p, prep.u0)
+    lin = linearize_state(prep.p, y, prep.u0, design=prep.design)
+    ref = linearize(d)
+    np.testing.assert_allclose(lin.y0 / m.STATE_SCALE, ref.y0 / m.STATE_SCALE, rtol=1e-12,
+                               atol=1e-12)
+    np.testing.assert_allclose(lin.A, ref.A, rtol=1e-12, atol=1e-12 * np.abs(ref.A).max())
+    got, want = stability(lin), stability(ref)
+    np.testing.assert_allclose(got.eigenvalues, want.eigenvalues, rtol=1e-9)
+    assert got.stable and got.agree
+    # an equilibrium: the model is at rest there (scaled residual of the solver, 1e-9)
+    assert np.max(np.abs(lin.rhs0 / m.STATE_SCALE)) < 1e-6
+    # the 9-state form (load lags at their commanded values) is the same state
+    np.testing.assert_array_equal(linearize_state(prep.p, y[:9], prep.u0).A, lin.A)
+
+
+def test_rig_operating_point_is_linearised_with_the_rig_hardware():
+    """The Sec. 5 rig point cannot be reached by ``linearize(design)`` (its fixed
+    orifices are sized for 427 kPa, its volumes enlarged, its loads pressure-setting
+    valves with a 50 ms lag); ``scenario_operating_point`` + ``linearize_state`` take it
+    from the prepared scenario."""
+    sc = rig_test()
+    prep = sc.prepare(ValveDesign.paper_optimum())
+    for t in (0.0, prep.step_time):                 # before and after the load step
+        op = scenario_operating_point(prep, t)
+        lin = op.linearize()
+        assert lin.y0[m.S_PC1] == pytest.approx(prep.signals[m.U_PC1].right(t))
+        r = stability(lin)
+        assert r.stable and r.routh_hurwitz_stable and r.agree
+        # the load lags of the rig (tau_load = 0.05 s, not the default 1 ms) are the
+        # two eigenvalues the full Jacobian adds: the prepared parameters are used
+        full = np.linalg.eigvals(lin.A_full * m.STATE_SCALE[None, :] / m.STATE_SCALE[:, None])
+        lags = full[np.argsort(np.abs(full + 1.0 / sc.tau_load))[:2]]
+        np.testing.assert_allclose(lags, [-1.0 / sc.tau_load] * 2, rtol=1e-9)
+    # the rig does not touch the end chambers: the spool mode is still the hydraulic
+    # spring w_h = sqrt(2 beta A_e^2 / (V_b0 m)) (see the Table 3 test; 1 %)
+    r0 = stability(scenario_operating_point(prep).linearize())
+    hd = prep.design
+    w_h = math.sqrt(2 * hd.beta * (math.pi * hd.r**2) ** 2 / (hd.V_b0 * hd.mass))
+    assert abs(r0.eigenvalues[r0.eigenvalues.imag > 0][0]) == pytest.approx(w_h, rel=0.01)
+
+
+def test_final_state_of_a_rig_simulation_is_linearised():
+    """The state a simulation ends in is a given state too.  At the end of the rig
+    test (2.5 s after the step) the spool is held by friction within ~1 um of the
+    frictionless equilibrium and every pressure within ~2 kPa (<= 2e-3 of the state
+    scales): the Jacobian's entries move by the same relative order, so the
+    eigenvalues agree with those at the static equilibrium of the post-step inputs
+    to 1e-2 (observed ~1e-3)."""
+    d = ValveDesign.paper_optimum()
+    sc = rig_test()
+    res = simulate(d, sc)
+    prep = sc.prepare(d)
+    lin = linearize_state(prep.p, res.Y[-1], res.U[-1], design=prep.design)
+    np.testing.assert_array_equal(lin.y0, res.Y[-1])
+    eq = scenario_operating_point(prep, prep.step_time).linearize()
+    assert np.max(np.abs((lin.y0 - eq.y0) / m.STATE_SCALE)) < 1e-2
+    got, want = stability(lin), stability(eq)
+    assert got.stable and got.agree
+    np.testing.assert_allclose(got.eigenvalues, want.eigenvalues, rtol=1e-2)
+
+
+def test_linearize_state_uses_the_given_spool_position():
+    """Shift only the spool of the design-point equilibrium by +0.3 mm: orifice 1
+    opens further (a wider notch chord), orifice 2 closes, and the flow-gain entries
+    ``d(dPL_i/dt)/dx`` follow: branch 1's grows, branch 2's (negative) shrinks in
+    magnitude.  Both match the closed form at either state to 1e-7 (central
+    differences with a 1 nm step: rounding ~1e-10, truncation (h/R_n)^2 ~ 1e-13)."""
+    op = operating_point(ValveDesign.paper_optimum())
+    y1 = op.y.copy()
+    y1[m.S_X] += 0.3e-3
+    at_eq, shifted = op.linearize(), linearize_state(op.p, y1, op.u)
+    assert np.array_equal(shifted.y0, y1)
+    for lin in (at_eq, shifted):
+        for branch, row in ((1, m.S_PL1), (2, m.S_PL2)):
+            assert lin.A[row, m.S_X] == pytest.approx(_notch_flow_gain(op.p, lin.y0, branch),
+                                                      rel=1e-7)
+    assert shifted.A[m.S_PL1, m.S_X] > 1.05 * at_eq.A[m.S_PL1, m.S_X] > 0
+    assert 0 > shifted.A[m.S_PL2, m.S_X] > 0.95 * at_eq.A[m.S_PL2, m.S_X]
+    # not an equilibrium: more flow into load 1, less into load 2
+    assert shifted.rhs0[m.S_PL1] > 0 > shifted.rhs0[m.S_PL2]
+    # effects read from p's switches when not given
+    assert shifted.effects == m.Effects() and shifted.design is None
+
+
+def test_linearize_state_input_errors():
+    op = operating_point()
+    with pytest.raises(ParameterError, match="p must"):
+        linearize_state(op.p[:-1], op.y, op.u)
+    with pytest.raises(ParameterError, match="y must"):
+        linearize_state(op.p, op.y[:10], op.u)
+    with pytest.raises(ParameterError, match="u must"):
+        linearize_state(op.p, op.y, op.u[:5])
+    with pytest.raises(ParameterError, match="y"):
+        linearize_state(op.p, np.full(11, np.nan), op.u)
+    with pytest.raises(ParameterError, match="friction"):
+        linearize_state(op.p, op.y, op.u, friction="coulomb")
+
+
+def test_damp_second_order_system():
+    """python-control's ``damp`` on the textbook mass-spring-damper
+    ``x'' + 2 zeta w_n x' + w_n^2 x = 0`` (Ogata, sec. 5-3) and a first-order pole:
+    ``w_n``, ``zeta`` and ``tau = 1/(zeta w_n)`` are recovered to rounding."""
+    wn, zeta, a = 300.0, 0.05, 7.0
+    A = np.array([[0.0, 1.0, 0.0], [-wn**2, -2 * zeta * wn, 0.0], [0.0, 0.0, -a]])
+    dm = damp(A)
+    # slowest first: the real pole at -7 (tau 1/7 s), then the pair (tau 1/15 s)
+    assert dm.poles[0] == pytest.approx(-a)
+    np.testing.assert_allclose(dm.natural_frequencies, [a, wn, wn], rtol=1e-12)
+    np.testing.assert_allclose(dm.damping_ratios, [1.0, zeta, zeta], rtol=1e-10)
+    np.testing.assert_allclose(dm.time_constants, [1 / a, 1 / (zeta * wn), 1 / (zeta * wn)],
+                               rtol=1e-10)
+    assert dm.min_damping_ratio == pytest.approx(zeta)
+    assert dm.spectral_abscissa == pytest.approx(-a)          # the largest real part
+    assert dm.poles[1].imag > 0 > dm.poles[2].imag
+    # the same from the poles themselves; a pole at the origin has tau = inf
+    assert np.array_equal(damp(np.array([0.0, -1.0])).time_constants, [np.inf, 1.0])
+    with pytest.raises(ParameterError, match="square"):
+        damp(np.zeros((2, 3)))
+
+
+def test_friction_slope_is_the_derivative_of_the_model_friction():
+    """``friction_slope`` is d/dv of physics.friction_force (central difference,
+    step 1e-4 v_eps: agreement 1e-6), with ``F_s/v_eps`` at rest."""
+    d = ValveDesign.paper_optimum()
+    args = (d.F_c, d.F_s, d.v_s, d.v_eps)
+    assert friction_slope(0.0, *args) == pytest.approx(d.F_s / d.v_eps, rel=1e-12)
+    for v in (0.3 * d.v_eps, 2 * d.v_eps, 0.5 * d.v_s, 3 * d.v_s):
+        h = 1e-4 * d.v_eps
+        num = (friction_force(v + h, *args) - friction_force(v - h, *args)) / (2 * h)
+        assert friction_slope(v, *args) == pytest.approx(num, rel=1e-6, abs=1e-9 * d.F_s / d.v_eps)
 
 
 # ------------------------------------------------------------------ Routh-Hurwitz

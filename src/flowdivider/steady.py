@@ -16,7 +16,8 @@ import math
 import numpy as np
 from numba.extending import register_jitable
 
-from flowdivider.errors import ParameterError
+from flowdivider import model as m
+from flowdivider.errors import ParameterError, SolverError
 from flowdivider.model import P_ALEAK as P_ALEAK_
 from flowdivider.model import P_AO1 as P_AO1_
 from flowdivider.model import P_AO2 as P_AO2_
@@ -224,6 +225,75 @@ def _ideal_guess(p: np.ndarray, u: np.ndarray) -> np.ndarray:
     return z
 
 
+# ---- the one equilibrium residual (Python static solve and compiled Newton)
+#: the unknowns of an equilibrium: ``z = (x, Ps, Pa1, Pa2, PL1, PL2, Pb1, Pb2)``
+N_Z = 8
+#: scales of the unknowns (solved as ``z / Z_SCALE ~ 1``): 1 mm, 1 MPa [m, Pa]
+X_SCALE = 1e-3
+P_SCALE = 1e6
+Z_SCALE = np.array([X_SCALE] + [P_SCALE] * (N_Z - 1))
+#: the spool force balance is scaled by ``A_e`` times this pressure [Pa]
+F_SCALE_PRESSURE = 1e5
+#: smallest flow scale of the continuity residuals [m^3/s] (guards ``Q_s = 0``)
+Q_SCALE_MIN = 1e-6
+
+
+@register_jitable
+def equilibrium_state(zs, y):
+    """Write the unknowns ``zs`` (scaled, see :data:`Z_SCALE`) into the state ``y``:
+    ``x = zs_0 X_SCALE``, ``Ps .. Pb2 = zs_1..7 P_SCALE``; the other entries stay."""
+    y[m.S_X] = zs[0] * X_SCALE
+    for i in range(N_Z - 1):
+        y[m.S_PS + i] = zs[1 + i] * P_SCALE
+
+
+@register_jitable
+def equilibrium_residual(zs, p, u, friction_offset, y, dy, out, r):
+    r"""Scaled residual of the static equilibrium (spool at rest, pressures constant).
+
+    The one residual both static solvers use: :func:`static_equilibrium` (MINPACK,
+    from Python) and the compiled Newton of
+    :func:`flowdivider.simulation.fast.equilibrium_fast` (``register_jitable``).
+    The state ``y`` is ``zs`` unscaled (``x = zs_0 X_SCALE``, the seven pressures
+    ``zs_i P_SCALE``) with the rest of ``y`` as the caller set it (``v = 0`` and
+    ``Pc1, Pc2`` at their commanded values); then, from :func:`flowdivider.model.model_eval`,
+
+    .. math::
+        r_0 = \frac{m \dot v + F_{off}}{A_e \cdot 10^5\,\mathrm{Pa}}, \qquad
+        r_i = \frac{V_i}{\beta}\,\frac{\dot P_i}{Q_{ref}} \quad (i = 1..7)
+
+    the spool force balance (Newton's law with ``v = 0``, plus a held friction force
+    ``F_off``) and the seven continuity equations (each chamber's net inflow, docs/model.md),
+    with ``V_i`` the chamber volumes (``V_b1,2 = V_b0 +- A_e x``) and ``Q_ref = max(|Q_s|,
+    1e-6 m^3/s)``: the force imbalance over 0.1 MPa on the end area, each chamber's
+    net inflow as a fraction of the source flow.
+
+    Parameters
+    ----------
+    zs : (N_Z,) scaled unknowns [-]
+    p, u : the model parameters (:func:`flowdivider.model.build_params`) and inputs (SI)
+    friction_offset : float
+        ``F_off`` [N], positive toward b2 (0 for the frictionless equilibrium).
+    y, dy : (N_STATES,) work arrays; ``y`` is updated from ``zs``
+    out : (N_OUTPUTS,) work array
+    r : (N_Z,) output, the scaled residuals [-]
+    """
+    equilibrium_state(zs, y)
+    m.model_eval(y, p, u, dy, out)
+    q_scale = max(abs(u[m.U_QS]), Q_SCALE_MIN)
+    f_scale = p[m.P_AE] * F_SCALE_PRESSURE
+    beta = p[m.P_BETA]
+    x = y[m.S_X]
+    r[0] = (dy[m.S_V] * p[m.P_MASS] + friction_offset) / f_scale
+    r[1] = dy[m.S_PS] * p[m.P_VSRC] / beta / q_scale
+    r[2] = dy[m.S_PA1] * p[m.P_VA] / beta / q_scale
+    r[3] = dy[m.S_PA2] * p[m.P_VA] / beta / q_scale
+    r[4] = dy[m.S_PL1] * p[m.P_VL] / beta / q_scale
+    r[5] = dy[m.S_PL2] * p[m.P_VL] / beta / q_scale
+    r[6] = dy[m.S_PB1] * (p[m.P_VB0] + p[m.P_AE] * x) / beta / q_scale
+    r[7] = dy[m.S_PB2] * (p[m.P_VB0] - p[m.P_AE] * x) / beta / q_scale
+
+
 def static_equilibrium(p: np.ndarray, u: np.ndarray, *, friction_offset: float = 0.0,
                        guess: np.ndarray | None = None, tol: float = 1e-9) -> np.ndarray:
     """Solve the model's equilibrium for the state ``y`` (spool at rest), no integration.
@@ -232,7 +302,8 @@ def static_equilibrium(p: np.ndarray, u: np.ndarray, *, friction_offset: float =
     their commanded values); equations: the seven continuity equations with
     ``dP/dt = 0`` and the spool force balance with an added constant force
     ``friction_offset`` [N] (positive toward b2): a friction force that holds the
-    spool away from the frictionless equilibrium, up to ``+-F_s``.
+    spool away from the frictionless equilibrium, up to ``+-F_s``
+    (:func:`equilibrium_residual`).
 
     Solved with MINPACK's hybrid Powell method (``scipy.optimize.root``) on scaled
     variables from the ideal-model guess, falling back to Levenberg-Marquardt.
@@ -244,34 +315,20 @@ def static_equilibrium(p: np.ndarray, u: np.ndarray, *, friction_offset: float =
     """
     from scipy.optimize import root
 
-    from flowdivider import model as m
-    from flowdivider.errors import SolverError
-
+    p = np.asarray(p, dtype=float)
     u = np.asarray(u, dtype=float)
-    z_scale = np.array([1e-3] + [1e6] * 7)
-    q_scale = max(abs(u[m.U_QS]), 1e-6)
-    f_scale = p[m.P_AE] * 1e5
+    f_off = float(friction_offset)
     y = np.zeros(m.N_STATES)
     y[m.S_PC1], y[m.S_PC2] = u[m.U_PC1], u[m.U_PC2]
     dy = np.empty(m.N_STATES)
     out = np.empty(m.N_OUTPUTS)
-    vol = np.array([p[m.P_VSRC], p[m.P_VA], p[m.P_VA], p[m.P_VL], p[m.P_VL]])
 
     def resid(zs: np.ndarray) -> np.ndarray:
-        z = zs * z_scale
-        y[m.S_X] = z[0]
-        y[m.S_PS:m.S_PB2 + 1] = z[1:]
-        m.model_eval(y, p, u, dy, out)
-        r = np.empty(8)
-        r[0] = (dy[m.S_V] * p[m.P_MASS] + friction_offset) / f_scale
-        r[1:6] = dy[m.S_PS:m.S_PL2 + 1] * vol / p[m.P_BETA] / q_scale
-        Vb1 = p[m.P_VB0] + p[m.P_AE] * z[0]
-        Vb2 = p[m.P_VB0] - p[m.P_AE] * z[0]
-        r[6] = dy[m.S_PB1] * Vb1 / p[m.P_BETA] / q_scale
-        r[7] = dy[m.S_PB2] * Vb2 / p[m.P_BETA] / q_scale
+        r = np.empty(N_Z)
+        equilibrium_residual(zs, p, u, f_off, y, dy, out, r)
         return r
 
-    z0 = (_ideal_guess(p, u) if guess is None else np.asarray(guess)[_Z_IDX]) / z_scale
+    z0 = (_ideal_guess(p, u) if guess is None else np.asarray(guess)[_Z_IDX]) / Z_SCALE
     best = None
     for method in ("hybr", "lm"):
         sol = root(resid, z0, method=method, options={"xtol": 1e-13} if method == "hybr"
@@ -287,10 +344,8 @@ def static_equilibrium(p: np.ndarray, u: np.ndarray, *, friction_offset: float =
             f"no static equilibrium found (scaled residual {err:.3g}) for inputs "
             f"Qs = {u[m.U_QS]:g} m^3/s, phi_frac = {u[m.U_PHI]:g}; the spool may be "
             "against a stop with the flows unbalanced, or the design is not physical")
-    z = zs * z_scale
-    y[m.S_X] = z[0]
+    equilibrium_state(zs, y)
     y[m.S_V] = 0.0
-    y[m.S_PS:m.S_PB2 + 1] = z[1:]
     return y.copy()
 
 
@@ -300,8 +355,6 @@ _Z_IDX = [0, 2, 3, 4, 5, 6, 7, 8]
 def steady_from_state(p: np.ndarray, u: np.ndarray, y: np.ndarray,
                       friction_offset: float = 0.0, residual: float = 0.0) -> SteadyState:
     """Package an equilibrium state as a :class:`SteadyState`."""
-    from flowdivider import model as m
-
     out = m.outputs(y, p, u)
     q1, q2 = out[m.O_QL1], out[m.O_QL2]
     f = float(u[m.U_PHI])
@@ -348,7 +401,6 @@ def solve_steady(design=None, *, phi_frac: float = 0.5, Qs: float | None = None,
     A_o1, A_o2 : float, optional
         Fixed-orifice areas overriding the sized ones [m^2].
     """
-    from flowdivider import model as m
     from flowdivider.design import ValveDesign
     from flowdivider.sizing import size_design
 

@@ -98,10 +98,28 @@ def read_response_csv(path, unit: str = "m3/s") -> Recording:
         Unknown ``unit``.
     """
     factor = flow_factor(unit)
-    p = Path(path)
     name = str(path)
+    lines = _data_lines(_read_text(Path(path), name), name)
+    rows = list(csv.reader([ln for _, ln in lines]))
+    header = [h.strip() for h in rows[0]]
+    idx = _column_index(header, lines[0][0], name)
+    data = _parse_rows(rows[1:], [lineno for lineno, _ in lines[1:]], header, idx, name)
+    nrows = len(rows) - 1
+    if nrows < MIN_ROWS:
+        raise _fail(name, f"has {nrows} data row{'s' if nrows != 1 else ''}; at least "
+                          f"{MIN_ROWS} are needed")
+    t = np.array(data["t"])
+    q1 = np.array(data["QL1"]) * factor
+    q2 = np.array(data["QL2"]) * factor
+    has_qs = "Qs" in data
+    qs = np.array(data["Qs"]) * factor if has_qs else q1 + q2
+    return Recording(t=t, QL1=q1, QL2=q2, Qs=qs, source=name, qs_measured=has_qs)
+
+
+def _read_text(p: Path, name: str) -> str:
+    """The file's text (a UTF-8 byte-order mark dropped), or an error naming it."""
     try:
-        text = p.read_text(encoding="utf-8-sig")
+        return p.read_text(encoding="utf-8-sig")
     except FileNotFoundError:
         raise _fail(name, "file not found") from None
     except IsADirectoryError:
@@ -109,13 +127,18 @@ def read_response_csv(path, unit: str = "m3/s") -> Recording:
     except (OSError, UnicodeDecodeError) as e:
         raise _fail(name, f"cannot be read as a text CSV file ({e.__class__.__name__})") from None
 
+
+def _data_lines(text: str, name: str) -> list[tuple[int, str]]:
+    """``(line number, line)`` of the non-blank, non-comment lines; the first is the header."""
     lines = [(i + 1, ln) for i, ln in enumerate(text.splitlines())
              if ln.strip() and not ln.lstrip().startswith("#")]
     if not lines:
         raise _fail(name, "is empty; expected a header row with columns t, QL1, QL2 [, Qs]")
-    rows = list(csv.reader([ln for _, ln in lines]))
-    header_line = lines[0][0]
-    header = [h.strip() for h in rows[0]]
+    return lines
+
+
+def _column_index(header: list[str], header_line: int, name: str) -> dict[str, int]:
+    """Column name -> field index, matched case-insensitively; each at most once."""
     lower = [h.lower() for h in header]
     idx: dict[str, int] = {}
     for col in REQUIRED_COLUMNS + OPTIONAL_COLUMNS:
@@ -129,37 +152,38 @@ def read_response_csv(path, unit: str = "m3/s") -> Recording:
             found = ", ".join(header) if any(header) else "none"
             raise _fail(name, f"line {header_line}: missing column {col!r} in the header "
                               f"(found: {found}; required: t, QL1, QL2, optional Qs)")
-    data = {c: [] for c in idx}
+    return idx
+
+
+def _parse_rows(rows: list[list[str]], linenos: list[int], header: list[str],
+                idx: dict[str, int], name: str) -> dict[str, list[float]]:
+    """The columns of ``idx`` as finite floats, time strictly increasing."""
+    data: dict[str, list[float]] = {c: [] for c in idx}
     need = max(idx.values()) + 1
-    for r, (row, (lineno, _)) in enumerate(zip(rows[1:], lines[1:], strict=True), start=1):
+    for r, (row, lineno) in enumerate(zip(rows, linenos, strict=True), start=1):
         where = f"line {lineno} (data row {r})"
         if len(row) < need:
             raise _fail(name, f"{where}: {len(row)} fields, but column "
                               f"{header[need - 1]!r} is field {need} of the header")
         for c, j in idx.items():
-            s = row[j].strip()
-            try:
-                v = float(s)
-            except ValueError:
-                raise _fail(name, f"{where}: {c} = {s!r} is not a number") from None
-            if not math.isfinite(v):
-                raise _fail(name, f"{where}: {c} = {s!r} is not finite; every value must "
-                                  "be a finite number")
-            data[c].append(v)
+            data[c].append(_number(row[j].strip(), c, where, name))
         tt = data["t"]
         if r > 1 and not tt[-1] > tt[-2]:
             raise _fail(name, f"{where}: t = {tt[-1]:g} s is not greater than the previous "
                               f"t = {tt[-2]:g} s; time must be strictly increasing")
-    nrows = len(rows) - 1
-    if nrows < MIN_ROWS:
-        raise _fail(name, f"has {nrows} data row{'s' if nrows != 1 else ''}; at least "
-                          f"{MIN_ROWS} are needed")
-    t = np.array(data["t"])
-    q1 = np.array(data["QL1"]) * factor
-    q2 = np.array(data["QL2"]) * factor
-    has_qs = "Qs" in data
-    qs = np.array(data["Qs"]) * factor if has_qs else q1 + q2
-    return Recording(t=t, QL1=q1, QL2=q2, Qs=qs, source=name, qs_measured=has_qs)
+    return data
+
+
+def _number(s: str, column: str, where: str, name: str) -> float:
+    """One field as a finite float, or an error naming the file, line and column."""
+    try:
+        v = float(s)
+    except ValueError:
+        raise _fail(name, f"{where}: {column} = {s!r} is not a number") from None
+    if not math.isfinite(v):
+        raise _fail(name, f"{where}: {column} = {s!r} is not finite; every value must "
+                          "be a finite number")
+    return v
 
 
 @dataclass(frozen=True)

@@ -11,6 +11,8 @@ ratio) applied to ``Q_s``: ``Q_L1d = Q_s k/(1+k)``, ``Q_L2d = Q_s/(1+k)``.
 Steady-state values ``Q_L1ss``, ``Q_L2ss`` (``Q_Lss`` in the paper) are the
 time-weighted means over a window at the end of the record (see
 :func:`step_metrics`), and the response is checked to really be steady there.
+One vectorised core computes it all, :func:`step_metrics_batch`, over records that
+share a time grid; :func:`step_metrics` is that core with one record.
 
 Sign convention.  Eqs. 10-13 are implemented exactly as written: the integrand is
 ``(Q_L1 - Q_L1d) - (Q_L2 - Q_L2d)`` (Eq. 10) or ``(Q_L1 - Q_L1ss) - (Q_L2 - Q_L2ss)``
@@ -40,15 +42,8 @@ from flowdivider.validate import finite, finite_array, in_range, positive
 
 #: keys of :meth:`StepMetrics.to_dict` promised by the public interface
 METRIC_KEYS: tuple[str, ...] = (
-    "ess_percent",
-    "ess_conventional_percent",
-    "ecu",
-    "ecuss",
-    "ecudy",
-    "ecudy_percent",
-    "ecuss_percent",
-    "settling_time",
-    "t_cum",
+    "ess_percent", "ess_conventional_percent", "ecu", "ecuss", "ecudy", "ecudy_percent",
+    "ecuss_percent", "settling_time", "t_cum",
 )
 
 #: default cap on the steady-state window [s]
@@ -146,9 +141,36 @@ class StepMetrics:
         return {k: d[k] for k in METRIC_KEYS}
 
 
-# --------------------------------------------------------------------------------------
-# helpers
-# --------------------------------------------------------------------------------------
+# ---- integrals and interpolation on one time grid, row by row
+
+
+def _interp_rows(t: np.ndarray, Y: np.ndarray, x: float) -> np.ndarray:
+    """``np.interp(x, t, Y[i])`` for every row ``i`` of ``Y`` (``t[0] <= x <= t[-1]``)."""
+    j = min(max(int(np.searchsorted(t, x, side="right")) - 1, 0), t.size - 2)
+    w = (x - t[j]) / (t[j + 1] - t[j])
+    return Y[:, j] + w * (Y[:, j + 1] - Y[:, j])
+
+
+def _trapezoid_weights(t: np.ndarray, a: float, b: float) -> np.ndarray:
+    """Weights ``w`` (n,) such that ``y @ w`` is :func:`integrate` ``(t, y, a, b)``: each
+    node (``a``, the samples inside, ``b``) weighs half its two intervals, and the end
+    nodes, interpolated, share theirs between the two samples around them."""
+    w = np.zeros(t.size)
+    if b <= a:
+        return w
+    i0, i1 = np.searchsorted(t, (a, b), side="right")  # t[i0:i1] in (a, b], t sorted
+    i1 -= t[i1 - 1] == b  # ... and in (a, b)
+    dt = np.diff(np.concatenate(([a], t[i0:i1], [b])))
+    node = np.zeros(dt.size + 1)
+    node[:-1] += 0.5 * dt
+    node[1:] += 0.5 * dt
+    w[i0:i1] = node[1:-1]
+    for x, wx in ((a, node[0]), (b, node[-1])):
+        j = min(max(int(np.searchsorted(t, x, side="right")) - 1, 0), t.size - 2)
+        f = (x - t[j]) / (t[j + 1] - t[j])
+        w[j] += wx * (1.0 - f)
+        w[j + 1] += wx * f
+    return w
 
 
 def integrate(t: np.ndarray, y: np.ndarray, a: float, b: float) -> float:
@@ -170,55 +192,281 @@ def integrate(t: np.ndarray, y: np.ndarray, a: float, b: float) -> float:
     a, b : float
         Limits [s], ``t[0] <= a <= b <= t[-1]``.
     """
-    if b <= a:
-        return 0.0
-    inside = (t > a) & (t < b)
-    tt = np.concatenate(([a], t[inside], [b]))
-    yy = np.concatenate(([np.interp(a, t, y)], y[inside], [np.interp(b, t, y)]))
-    return float(np.sum(0.5 * (yy[1:] + yy[:-1]) * np.diff(tt)))
+    return float(np.asarray(y, dtype=float) @ _trapezoid_weights(np.asarray(t, float), a, b))
 
 
-def _strictly_increasing(name: str, t: np.ndarray) -> None:
-    d = np.diff(t)
-    bad = np.flatnonzero(d <= 0)
+# ---- stage 1: the inputs, checked, as rows (m, n) on the times t (n,)
+
+
+def _finite_rows(name: str, values, n: int) -> np.ndarray:
+    """``values`` as finite rows (m, n): one record (1-D) or many (2-D)."""
+    if np.ndim(values) != 2:  # one record
+        a = finite_array(name, values)[None, :]
+    else:
+        a = np.ascontiguousarray(values, dtype=float)  # (a column of outputs is strided)
+        if not np.isfinite(a).all():
+            i, j = np.argwhere(~np.isfinite(a))[0].tolist()
+            raise ParameterError(f"{name}[{i}, {j}] = {a[i, j]} must be finite")
+    if a.shape[1] != n:
+        raise ParameterError(f"{name} has {a.shape[1]} samples but t has {n}; "
+                             "they must have the same length")
+    return a
+
+
+def _check_record(t, q_l1, q_l2, step_time, t_cum, band):
+    """The record and its timing options checked: ``t`` (n,), ``Q1``, ``Q2`` (m, n)."""
+    t = finite_array("t", t)
+    if t.size < 3:
+        raise ParameterError(f"t has {t.size} samples; at least 3 are needed")
+    Q1 = _finite_rows("q_l1", q_l1, t.size)
+    Q2 = _finite_rows("q_l2", q_l2, t.size)
+    if Q1.shape != Q2.shape:
+        raise ParameterError(f"q_l1 has {Q1.shape[0]} rows but q_l2 has {Q2.shape[0]}; "
+                             "give one row of each per record")
+    bad = np.flatnonzero(np.diff(t) <= 0)
     if bad.size:
         i = int(bad[0]) + 1
+        raise ParameterError(f"t must be strictly increasing: t[{i}] = {t[i]:g} s is not "
+                             f"greater than t[{i - 1}] = {t[i - 1]:g} s (row {i})")
+    t_cum = positive("t_cum", t_cum, "s")
+    band = in_range("band", band, 0.0, 1.0, low_open=True, high_open=True)
+    t0, t_end = float(t[0]), float(t[-1])
+    latest = t_end - t_cum
+    if latest < t0:
         raise ParameterError(
-            f"{name} must be strictly increasing: {name}[{i}] = {t[i]:g} s is not greater "
-            f"than {name}[{i - 1}] = {t[i - 1]:g} s (row {i})"
-        )
+            f"t_cum = {t_cum:g} s is longer than the record ({t_end - t0:g} s, "
+            f"t from {t0:g} to {t_end:g} s); the step needs t_cum of record after it")
+    step_time = finite("step_time", step_time)
+    if not t0 <= step_time <= latest:
+        raise ParameterError(
+            f"step_time = {step_time:g} s is outside the accepted range [{t0:g}, {latest:g}] s"
+            f" (the record runs from {t0:g} to {t_end:g} s and t_cum = {t_cum:g} s of it "
+            "must follow the step)")
+    return t, Q1, Q2, step_time, t_cum, band
 
 
-def _settling(t: np.ndarray, e: np.ndarray, thr: float, t0: float) -> float:
-    """Last time after ``t0`` at which ``|e| > thr``, linearly interpolated [s after t0].
+def _source_flow(qs, Q1: np.ndarray, Q2: np.ndarray, t: np.ndarray, step_time: float):
+    """The source flow ``Q_s`` as rows like ``Q1`` [m^3/s], and its name for messages."""
+    if qs is None:
+        QS, name = Q1 + Q2, "Qs = QL1 + QL2"
+    elif np.ndim(qs) == 0:
+        QS, name = np.full(Q1.shape, positive("qs", qs, "m^3/s")), "qs"
+    else:
+        QS, name = _finite_rows("qs", qs, t.size), "qs"
+        if QS.shape[0] not in (1, Q1.shape[0]):
+            raise ParameterError(f"qs has {QS.shape[0]} rows for {Q1.shape[0]} records; "
+                                 "give one row, or one per record")
+        QS = np.broadcast_to(QS, Q1.shape)
+    bad = (QS <= 0) & (t >= step_time)
+    if bad.any():
+        r, i = (int(v) for v in np.argwhere(bad)[0])
+        row = f"row {i}" if QS.shape[0] == 1 else f"record {r}, row {i}"
+        raise ParameterError(f"{name} = {QS[r, i]:g} m^3/s at {row} (t = {t[i]:g} s) "
+                             "must be > 0 after the step")
+    return QS, name
 
-    ``t``/``e`` start at ``t0`` (the first sample is the interpolated value at the step).
+
+def _per_record(name: str, value, m: int, check) -> list[float]:
+    """A number, or one per record, each value passed through ``check(name, v)``."""
+    a = np.ravel(np.asarray(value, dtype=float)).tolist()
+    if len(a) not in (1, m):
+        raise ParameterError(f"{name} has {len(a)} values for {m} records; give one "
+                             "number or one per record")
+    for v in set(a):
+        check(name, v)
+    return a * m if len(a) == 1 else a
+
+
+def _desired_shares(m: int, phi_frac, flow_ratio, cda_ratio) -> tuple[np.ndarray, ...]:
+    """Shares of ``Q_s`` wanted in branch 1 and 2, Eq. 6 (or ``flow_ratio``); (m,) each:
+    :func:`~flowdivider.steady.desired_flows` with ``Q_s = 1``, once per distinct key."""
+    if flow_ratio is not None:
+        keys = [(0.5, 1.0, r) for r in _per_record("flow_ratio", flow_ratio, m, positive)]
+    else:
+        keys = list(zip(
+            _per_record("phi_frac", phi_frac, m, lambda n, v: in_range(n, v, 0.0, 1.0)),
+            _per_record("cda_ratio", cda_ratio, m, positive), [None] * m, strict=True))
+    shares: dict[tuple, tuple[float, float]] = {}
+    for key in keys:
+        if key not in shares:  # a batch has few distinct (phi_frac, cda_ratio)
+            shares[key] = desired_flows(1.0, *key)
+    s = np.array([shares[key] for key in keys], dtype=float)
+    return s[:, 0], s[:, 1]
+
+
+# ---- stage 2: settling time, Eq. 12's integral and the drift, vectorised over rows
+
+
+def _settling_rows(tp: np.ndarray, Ep: np.ndarray, thr: np.ndarray
+                   ) -> tuple[np.ndarray, np.ndarray]:
+    """Settling time [s after ``tp[0]``] and Eq. 12's integral up to it, for every row.
+
+    ``Ep`` (m, k): the error at ``tp`` (k,) from the step on.  Settling: the last time
+    ``|Ep| > thr``, interpolated to the band edge (0 if never, the end if still out);
+    the integral: trapezoid rule up to there, closed by the point on the band edge.
     """
-    outside = np.flatnonzero(np.abs(e) > thr)
-    if outside.size == 0:
-        return 0.0
-    i = int(outside[-1])
-    if i == e.size - 1:
-        return float(t[-1] - t0)
-    e0, e1 = e[i], e[i + 1]
-    level = thr if e0 > 0 else -thr
-    frac = (e0 - level) / (e0 - e1)
-    return float(t[i] + frac * (t[i + 1] - t[i]) - t0)
+    m, k = Ep.shape
+    outside = np.abs(Ep) > thr[:, None]
+    ever = outside.any(axis=1)
+    j = k - 1 - np.argmax(outside[:, ::-1], axis=1)  # last sample outside (if ever)
+    at_end = j == k - 1
+    cum = np.concatenate([np.zeros((m, 1)),
+                          np.cumsum(0.5 * (Ep[:, 1:] + Ep[:, :-1]) * np.diff(tp), axis=1)],
+                         axis=1)
+    r = np.arange(m)
+    jj = np.minimum(j, k - 2)
+    e0, e1 = Ep[r, jj], Ep[r, jj + 1]
+    level = np.where(e0 > 0, thr, -thr)
+    with np.errstate(divide="ignore", invalid="ignore"):  # rows not crossing: unused
+        frac = (e0 - level) / (e0 - e1)
+        tb = tp[jj] + frac * (tp[jj + 1] - tp[jj])
+        inner = cum[r, jj] + 0.5 * (e0 + e0 + frac * (e1 - e0)) * (tb - tp[jj])
+    ts = np.where(ever, np.where(at_end, tp[-1], tb) - tp[0], 0.0)
+    ecudy = np.where(ever, np.where(at_end, cum[:, -1], inner), 0.0)
+    return ts, ecudy
 
 
-def _drift(t: np.ndarray, e: np.ndarray, ws: float, t_end: float) -> float:
-    """Change of ``e`` over ``[ws, t_end]`` from a least-squares straight line [same unit]."""
-    tw = np.concatenate(([ws], t[t > ws]))
-    ew = np.concatenate(([np.interp(ws, t, e)], e[t > ws]))
+def _drift_rows(t: np.ndarray, E: np.ndarray, ws: float, t_end: float) -> np.ndarray:
+    """Change of each row of ``E`` over ``[ws, t_end]`` from a least-squares straight
+    line [same unit as ``E``]; (m,).  ``t`` must cover ``ws``."""
+    after = t > ws
+    tw = np.concatenate(([ws], t[after]))
+    Ew = np.column_stack([_interp_rows(t, E, ws), E[:, after]])
     if tw.size < 3:
-        return float(abs(ew[-1] - ew[0]))
-    slope = np.polyfit(tw - tw[0], ew, 1)[0]
-    return float(abs(slope) * (t_end - ws))
+        return np.abs(Ew[:, -1] - Ew[:, 0])
+    xc = tw - tw.mean()
+    slope = ((Ew - Ew.mean(axis=1, keepdims=True)) @ xc) / (xc @ xc)
+    return np.abs(slope) * (t_end - ws)
 
 
-# --------------------------------------------------------------------------------------
-# public functions
-# --------------------------------------------------------------------------------------
+def _not_steady(a: dict, r: int, m: int, band: float, win: float, post_len: float) -> str:
+    """Why record ``r`` of the metric arrays ``a`` is not steady, for the error message."""
+    window = f"[{post_len - win:g}, {post_len:g}] s after the step"
+    qss = a["qs_ss"][r]
+    if not a["settled_early"][r]:
+        why = (f"the error (QL1 - QL1ss) - (QL2 - QL2ss) leaves the band +-{band:g}*Qs "
+               f"(+-{band * qss:.3g} m^3/s) {a['settling_time'][r]:g} s after the step, "
+               f"inside the steady-state window {window}")
+    else:
+        why = (f"the error (QL1 - QL1ss) - (QL2 - QL2ss) drifts by {a['ss_drift'][r]:.3g} "
+               f"m^3/s over the steady-state window {window}, more than half the band "
+               f"({0.5 * band * qss:.3g} m^3/s)")
+    which = f" (record {r})" if m > 1 else ""
+    return (f"the response{which} is not steady at the end of the record: {why}; give a "
+            "longer record, a wider band or another ss_window (or require_steady=False)")
+
+
+# ---- stage 3: the formulas over rows, and the records
+
+
+def _metric_arrays(t: np.ndarray, Q1: np.ndarray, Q2: np.ndarray, QS: np.ndarray,
+                   s1: np.ndarray, s2: np.ndarray, step_time: float, t_cum: float,
+                   band: float, win: float, qs_name: str) -> dict[str, np.ndarray]:
+    """Eqs. 7-14, settling time and drift of every row: the formulas, on checked input.
+
+    ``s1``, ``s2`` (m,) are the desired shares of ``Q_s`` (Eq. 6); ``win`` the window.
+    """
+    t_end = float(t[-1])
+    ws = t_end - win
+    # steady state: time-weighted means over the window at the end of the record
+    w = _trapezoid_weights(t, ws, t_end) / win
+    q1ss, q2ss, qss = Q1 @ w, Q2 @ w, QS @ w
+    if not np.all(qss > 0):
+        r = int(np.flatnonzero(~(qss > 0))[0])
+        raise ParameterError(f"{qs_name} = {qss[r]:g} m^3/s at steady state must be > 0")
+    q1d, q2d = s1 * qss, s2 * qss
+    dss = (q1ss - q1d) - (q2ss - q2d)
+    # Eq. 10 over [0, t_cum] after the step (linear in the flows, so one integral of
+    # each), and the source volume Q_s t_cum of Eq. 13
+    w = _trapezoid_weights(t, step_time, step_time + t_cum)
+    vs = QS @ w
+    ecu = Q1 @ w - Q2 @ w - (s1 - s2) * vs
+    # settling time, Eq. 12 and the drift on the error from the steady state, from the
+    # step on (its first sample interpolated at the step)
+    post = t > step_time
+    tp = np.concatenate(([step_time], t[post]))
+    Ep = np.column_stack([_interp_rows(t, Q1, step_time) - _interp_rows(t, Q2, step_time),
+                          Q1[:, post] - Q2[:, post]]) - (q1ss - q2ss)[:, None]
+    ts, ecudy = _settling_rows(tp, Ep, band * qss)
+    drift = _drift_rows(tp, Ep, ws, t_end)
+    settled_early = step_time + ts <= ws
+    return {
+        "ess_percent": (np.abs(q1ss - q1d) + np.abs(q2ss - q2d)) / qss * 100.0,  # Eq. 8
+        "ess_conventional_percent": (q1ss - q2ss) / qss * 100.0,  # Eq. 7
+        "ecu": ecu,  # Eq. 10
+        "ecuss": dss * t_cum,  # Eq. 11
+        "ecudy": ecudy,  # Eq. 12
+        "ecudy_percent": ecudy / vs * 100.0,  # Eq. 13
+        "ecuss_percent": np.abs(dss) / qss * 100.0,  # Eq. 14
+        "settling_time": ts,
+        "q_l1ss": q1ss, "q_l2ss": q2ss, "q_l1d": q1d, "q_l2d": q2d, "qs_ss": qss,
+        "qs_mean": vs / t_cum, "ss_drift": drift, "settled_early": settled_early,
+        "steady": settled_early & (drift <= 0.5 * band * qss),
+        "flow_ratio": np.divide(q1d, q2d, out=np.full(q1d.shape, math.inf), where=q2d > 0),
+    }
+
+
+def _records(a: dict[str, np.ndarray], m: int, **common: float) -> list[StepMetrics]:
+    """One :class:`StepMetrics` per row of the arrays ``a``; ``common``: shared fields."""
+    cols = {f.name: a[f.name].tolist() for f in fields(StepMetrics) if f.name not in common}
+    return [StepMetrics(**{k: v[r] for k, v in cols.items()}, **common) for r in range(m)]
+
+
+# ---- public functions
+
+
+def step_metrics_batch(t, q_l1, q_l2, step_time: float, t_cum: float = 0.2, qs=None,
+                       phi_frac=0.5, *, flow_ratio=None, cda_ratio=1.0,
+                       band: float = 0.005, ss_window: float | None = None,
+                       require_steady: bool = True) -> list[StepMetrics]:
+    """:func:`step_metrics` of many records on one time grid, vectorised over them:
+    the one implementation of Eqs. 7-14, the settling time and the steadiness check
+    (:func:`step_metrics` is it with one record; ``simulate``/``simulate_batch`` use it).
+
+    Parameters
+    ----------
+    t : array (n,)
+        Sample times [s], strictly increasing, shared by every record.
+    q_l1, q_l2 : array (m, n) or (n,)
+        Load flows ``Q_L1``, ``Q_L2`` [m^3/s], one row per record.
+    qs : float, array or None
+        Source flow [m^3/s] (> 0 after the step): a number, samples (n,) shared by the
+        records, samples per record (m, n), or None for ``Q_L1 + Q_L2``.
+    phi_frac, flow_ratio, cda_ratio : float or array (m,)
+        As :func:`step_metrics`: one value for every record or one per record.
+    step_time, t_cum, band, ss_window, require_steady
+        As :func:`step_metrics`, shared; with ``require_steady`` the first record that
+        is not steady raises, naming it.
+
+    Returns
+    -------
+    list of StepMetrics
+        One per record, in order.
+
+    Raises
+    ------
+    ParameterError
+        As :func:`step_metrics`, naming the record.
+    """
+    t, Q1, Q2, step_time, t_cum, band = _check_record(t, q_l1, q_l2, step_time, t_cum, band)
+    m = Q1.shape[0]
+    QS, qs_name = _source_flow(qs, Q1, Q2, t, step_time)
+    s1, s2 = _desired_shares(m, phi_frac, flow_ratio, cda_ratio)
+    t_end = float(t[-1])
+    post_len = t_end - step_time  # > 0: step_time is at least t_cum before the end
+    win = (min(SS_WINDOW_FRACTION * post_len, SS_WINDOW_MAX) if ss_window is None else
+           in_range("ss_window", ss_window, 0.0, post_len, low_open=True, unit="s"))
+    a = _metric_arrays(t, Q1, Q2, QS, s1, s2, step_time, t_cum, band, win, qs_name)
+    finite_rows = np.all([np.isfinite(a[k]) for k in METRIC_KEYS if k != "t_cum"], axis=0)
+    if not finite_rows.all():  # defensive: never NaN silently
+        r = int(np.flatnonzero(~finite_rows)[0])
+        which = f" (record {r})" if m > 1 else ""
+        raise ParameterError(f"the metrics{which} are not finite for these inputs")
+    if require_steady and not a["steady"].all():
+        r = int(np.flatnonzero(~a["steady"])[0])
+        raise ParameterError(_not_steady(a, r, m, band, win, post_len))
+    return _records(a, m, t_cum=float(t_cum), step_time=float(step_time), band=float(band),
+                    ss_window=float(win), record_end=float(post_len))
 
 
 def step_metrics(t, q_l1, q_l2, step_time: float, t_cum: float = 0.2, qs=None,
@@ -245,11 +493,10 @@ def step_metrics(t, q_l1, q_l2, step_time: float, t_cum: float = 0.2, qs=None,
 
     (paper Sec. 4).  Eqs. 7, 8 are evaluated with the steady-state flows.  The
     integrals use the trapezoid rule on the given samples, with the integrand at the
-    end points linearly interpolated.  Eq. 12 is implemented as written: positive
-    when the transient sends extra flow to branch 1.  The paper's Tables 4-5 give
-    negative ``E_CUDY`` for a drop of load pressure 1, i.e. they use the opposite
-    sign (Guo's ``Q_L2 - Q_L1``, Eq. 9); compare magnitudes.  Eq. 12 integrates to
-    the settling time, which may exceed ``t_cum``.  ``E_CU ~ E_CUSS + E_CUDY`` when
+    end points linearly interpolated.  Eq. 12 is implemented as written, positive
+    when the transient sends extra flow to branch 1 (the paper's tables use the
+    opposite sign: see the module docstring), and integrates to the settling time,
+    which may exceed ``t_cum``.  ``E_CU ~ E_CUSS + E_CUDY`` when
     ``t_s <= t_cum``, short by the part of the transient after ``t_s`` (at most about
     ``band * Q_s`` times its decay time).
 
@@ -306,123 +553,15 @@ def step_metrics(t, q_l1, q_l2, step_time: float, t_cum: float = 0.2, qs=None,
         time without ``t_cum`` of record after it, out-of-range options, a non-positive
         source flow, or (with ``require_steady``) a response that is not steady.
     """
-    t = finite_array("t", t)
-    q1 = finite_array("q_l1", q_l1)
-    q2 = finite_array("q_l2", q_l2)
-    if t.size < 3:
-        raise ParameterError(f"t has {t.size} samples; at least 3 are needed")
-    for name, a in (("q_l1", q1), ("q_l2", q2)):
-        if a.size != t.size:
-            raise ParameterError(f"{name} has {a.size} samples but t has {t.size}; "
-                                 "they must have the same length")
-    _strictly_increasing("t", t)
-    t_cum = positive("t_cum", t_cum, "s")
-    band = in_range("band", band, 0.0, 1.0, low_open=True, high_open=True)
-    t0, t_end = float(t[0]), float(t[-1])
-    latest = t_end - t_cum
-    if latest < t0:
-        raise ParameterError(
-            f"t_cum = {t_cum:g} s is longer than the record ({t_end - t0:g} s, "
-            f"t from {t0:g} to {t_end:g} s); the step needs t_cum of record after it")
-    step_time = finite("step_time", step_time)
-    if not t0 <= step_time <= latest:
-        raise ParameterError(
-            f"step_time = {step_time:g} s is outside the accepted range [{t0:g}, {latest:g}] s"
-            f" (the record runs from {t0:g} to {t_end:g} s and t_cum = {t_cum:g} s of it "
-            "must follow the step)")
-
-    if qs is None:
-        qs_arr = q1 + q2
-        qs_name = "Qs = QL1 + QL2"
-    elif np.ndim(qs) == 0:
-        qs_arr = np.full(t.size, positive("qs", qs, "m^3/s"))
-        qs_name = "qs"
-    else:
-        qs_arr = finite_array("qs", qs)
-        if qs_arr.size != t.size:
-            raise ParameterError(f"qs has {qs_arr.size} samples but t has {t.size}; "
-                                 "they must have the same length")
-        qs_name = "qs"
-    post = t >= step_time
-    if np.any(qs_arr[post] <= 0):
-        i = int(np.flatnonzero(post & (qs_arr <= 0))[0])
-        raise ParameterError(f"{qs_name} = {qs_arr[i]:g} m^3/s at row {i} (t = {t[i]:g} s) "
-                             "must be > 0 after the step")
-    if flow_ratio is not None:
-        k = positive("flow_ratio", flow_ratio)
-        q1d_arr, q2d_arr = desired_flows(qs_arr, flow_ratio=k)
-    else:
-        phi_frac = in_range("phi_frac", phi_frac, 0.0, 1.0)
-        cda_ratio = positive("cda_ratio", cda_ratio)
-        q1d_arr, q2d_arr = desired_flows(qs_arr, phi_frac, cda_ratio)
-    q1d_arr = np.asarray(q1d_arr, dtype=float)
-    q2d_arr = np.asarray(q2d_arr, dtype=float)
-
-    # steady-state window at the end of the record
-    post_len = t_end - step_time
-    if ss_window is None:
-        win = min(SS_WINDOW_FRACTION * post_len, SS_WINDOW_MAX)
-        if win <= 0:
-            raise ParameterError("the record ends at the step; no steady state after it")
-    else:
-        win = in_range("ss_window", ss_window, 0.0, post_len, low_open=True, unit="s")
-    ws = t_end - win
-
-    def wmean(y: np.ndarray) -> float:
-        return integrate(t, y, ws, t_end) / win
-
-    q1ss, q2ss, qss = wmean(q1), wmean(q2), wmean(qs_arr)
-    q1d, q2d = wmean(q1d_arr), wmean(q2d_arr)
-    if not qss > 0:
-        raise ParameterError(f"{qs_name} = {qss:g} m^3/s at steady state must be > 0")
-
-    # Eqs. 7, 8, 14 (steady state)
-    ess_conv = (q1ss - q2ss) / qss * 100.0
-    ess = (abs(q1ss - q1d) + abs(q2ss - q2d)) / qss * 100.0
-    dss = (q1ss - q1d) - (q2ss - q2d)
-    ecuss_pct = abs(dss) / qss * 100.0
-    # Eq. 11
-    ecuss = dss * t_cum
-    # Eq. 10
-    t1 = step_time + t_cum
-    ecu = integrate(t, (q1 - q1d_arr) - (q2 - q2d_arr), step_time, t1)
-    vs = integrate(t, qs_arr, step_time, t1)  # source volume in t_cum (Q_s t_cum)
-    # settling time and Eqs. 12-13
-    e = (q1 - q1ss) - (q2 - q2ss)
-    tp = np.concatenate(([step_time], t[t > step_time]))
-    ep = np.concatenate(([np.interp(step_time, t, e)], e[t > step_time]))
-    ts = _settling(tp, ep, band * qss, step_time)
-    ecudy = integrate(t, e, step_time, step_time + ts)
-    ecudy_pct = ecudy / vs * 100.0
-    drift = _drift(t, e, ws, t_end)
-    settled_early = step_time + ts <= ws
-    steady = bool(settled_early and drift <= 0.5 * band * qss)
-    if require_steady and not steady:
-        window = f"[{ws - step_time:g}, {post_len:g}] s after the step"
-        if not settled_early:
-            why = (f"the error (QL1 - QL1ss) - (QL2 - QL2ss) leaves the band +-{band:g}*Qs "
-                   f"(+-{band * qss:.3g} m^3/s) {ts:g} s after the step, inside the "
-                   f"steady-state window {window}")
-        else:
-            why = (f"the error (QL1 - QL1ss) - (QL2 - QL2ss) drifts by {drift:.3g} m^3/s over "
-                   f"the steady-state window {window}, more than half the band "
-                   f"({0.5 * band * qss:.3g} m^3/s)")
-        raise ParameterError(
-            f"the response is not steady at the end of the record: {why}; give a longer "
-            "record, a wider band or another ss_window (or require_steady=False)")
-    out = (ess, ess_conv, ecu, ecuss, ecudy, ecudy_pct, ecuss_pct, ts)
-    if not all(math.isfinite(v) for v in out):  # defensive: never NaN silently
-        raise ParameterError("the metrics are not finite for these inputs")
-    return StepMetrics(
-        ess_percent=float(ess), ess_conventional_percent=float(ess_conv), ecu=float(ecu),
-        ecuss=float(ecuss), ecudy=float(ecudy), ecudy_percent=float(ecudy_pct),
-        ecuss_percent=float(ecuss_pct), settling_time=float(ts), t_cum=float(t_cum),
-        q_l1ss=float(q1ss), q_l2ss=float(q2ss), q_l1d=float(q1d), q_l2d=float(q2d),
-        qs_ss=float(qss), qs_mean=float(vs / t_cum),
-        flow_ratio=float(q1d / q2d) if q2d > 0 else math.inf,
-        step_time=float(step_time), band=float(band), ss_window=float(win),
-        record_end=float(post_len), steady=steady, ss_drift=float(drift),
-    )
+    for name, v, nd in (("q_l1", q_l1, 1), ("q_l2", q_l2, 1), ("qs", qs, 1),
+                        ("phi_frac", phi_frac, 0), ("flow_ratio", flow_ratio, 0),
+                        ("cda_ratio", cda_ratio, 0)):
+        if np.ndim(v) > nd:  # one record here; step_metrics_batch takes many
+            raise ParameterError(f"{name} has shape {np.shape(v)}; step_metrics takes one "
+                                 "record (use step_metrics_batch for many)")
+    return step_metrics_batch(t, q_l1, q_l2, step_time, t_cum, qs, phi_frac,
+                              flow_ratio=flow_ratio, cda_ratio=cda_ratio, band=band,
+                              ss_window=ss_window, require_steady=require_steady)[0]
 
 
 def pressure_loss(Ps, PL1, PL2):
@@ -445,12 +584,8 @@ def pressure_loss(Ps, PL1, PL2):
     float or array
         ``Ps - max(PL1, PL2)`` [Pa]; a float for scalar inputs.
     """
-    arrs = []
-    for name, v in (("Ps", Ps), ("PL1", PL1), ("PL2", PL2)):
-        if np.ndim(v) == 0:
-            arrs.append(np.asarray(finite(name, v)))
-        else:
-            arrs.append(finite_array(name, v))
+    arrs = [np.asarray(finite(name, v)) if np.ndim(v) == 0 else finite_array(name, v)
+            for name, v in (("Ps", Ps), ("PL1", PL1), ("PL2", PL2))]
     try:
         out = arrs[0] - np.maximum(arrs[1], arrs[2])
     except ValueError:
@@ -460,111 +595,5 @@ def pressure_loss(Ps, PL1, PL2):
     return float(out) if out.ndim == 0 else out
 
 
-__all__ = ["METRIC_KEYS", "StepMetrics", "integrate", "pressure_loss", "step_metrics"]
-
-
-# --------------------------------------------------------------------------------------
-# many responses on one time grid (simulate_batch)
-# --------------------------------------------------------------------------------------
-
-
-def _interp_rows(t: np.ndarray, Y: np.ndarray, x: float) -> np.ndarray:
-    """``np.interp(x, t, Y[i])`` for every row (``t[0] <= x <= t[-1]``)."""
-    j = min(max(int(np.searchsorted(t, x, side="right")) - 1, 0), t.size - 2)
-    w = (x - t[j]) / (t[j + 1] - t[j])
-    return Y[:, j] + w * (Y[:, j + 1] - Y[:, j])
-
-
-def _integrate_rows(t: np.ndarray, Y: np.ndarray, a: float, b: float) -> np.ndarray:
-    """:func:`integrate` of every row of ``Y`` over the same ``[a, b]``."""
-    if b <= a:
-        return np.zeros(Y.shape[0])
-    inside = (t > a) & (t < b)
-    tt = np.concatenate(([a], t[inside], [b]))
-    YY = np.column_stack([_interp_rows(t, Y, a), Y[:, inside], _interp_rows(t, Y, b)])
-    return (0.5 * (YY[:, 1:] + YY[:, :-1])) @ np.diff(tt)
-
-
-def step_metrics_rows(t, Q1, Q2, step_time: float, qs: np.ndarray, *, t_cum: float = 0.2,
-                      phi_frac: float = 0.5, cda_ratio=1.0, band: float = 0.005
-                      ) -> list[dict]:
-    """:func:`step_metrics` for many responses sampled on one time grid, vectorised.
-
-    For batches of simulated responses (``simulate_batch``): rows of ``Q1``, ``Q2``
-    (m, n) [m^3/s] on the times ``t`` (n,), a constant source flow per row ``qs``
-    (m,) [m^3/s] and a ``cda_ratio`` per row (or one).  The same equations, windows and
-    settling rule as :func:`step_metrics` with the default ``ss_window`` and
-    ``require_steady=False`` (``tests/test_metrics_rows.py`` checks them equal row by
-    row); the inputs are trusted, so only shapes are checked.  Returns one
-    ``StepMetrics.to_dict()``-style dict per row, plus ``steady``.
-    """
-    t = np.asarray(t, dtype=float)
-    Q1 = np.atleast_2d(np.asarray(Q1, dtype=float))
-    Q2 = np.atleast_2d(np.asarray(Q2, dtype=float))
-    m = Q1.shape[0]
-    if Q2.shape != Q1.shape or Q1.shape[1] != t.size:
-        raise ParameterError(f"Q1, Q2 must both be (m, {t.size}); got {Q1.shape}, {Q2.shape}")
-    qs = np.broadcast_to(np.asarray(qs, dtype=float), (m,))
-    k = np.broadcast_to(np.asarray(cda_ratio, dtype=float), (m,))
-    t_end = float(t[-1])
-    # desired flows, Eq. 6: Q_L1d/Q_L2d = k sqrt((1-F)/F), Q_L1d + Q_L2d = Q_s
-    q1d = np.empty(m)
-    q2d = np.empty(m)
-    for i in range(m):
-        q1d[i], q2d[i] = desired_flows(qs[i], phi_frac, float(k[i]))
-    win = min(SS_WINDOW_FRACTION * (t_end - step_time), SS_WINDOW_MAX)
-    ws = t_end - win
-    q1ss = _integrate_rows(t, Q1, ws, t_end) / win
-    q2ss = _integrate_rows(t, Q2, ws, t_end) / win
-    qss = qs  # constant source flow: its window mean is itself
-    ess_conv = (q1ss - q2ss) / qss * 100.0
-    ess = (np.abs(q1ss - q1d) + np.abs(q2ss - q2d)) / qss * 100.0
-    dss = (q1ss - q1d) - (q2ss - q2d)
-    ecuss_pct = np.abs(dss) / qss * 100.0
-    ecuss = dss * t_cum
-    t1 = step_time + t_cum
-    ecu = _integrate_rows(t, (Q1 - q1d[:, None]) - (Q2 - q2d[:, None]), step_time, t1)
-    vs = qs * t_cum
-    E = (Q1 - q1ss[:, None]) - (Q2 - q2ss[:, None])
-    after = t > step_time
-    tp = np.concatenate(([step_time], t[after]))
-    Ep = np.column_stack([_interp_rows(t, E, step_time), E[:, after]])
-    thr = band * qss
-    out = []
-    # cumulative trapezoid of Ep on tp, for the integral up to each row's settling time
-    cum = np.concatenate([np.zeros((m, 1)),
-                          np.cumsum(0.5 * (Ep[:, 1:] + Ep[:, :-1]) * np.diff(tp), axis=1)],
-                         axis=1)
-    # drift: least-squares slope of E over the steady window [ws, t_end]
-    tw = np.concatenate(([ws], t[t > ws]))
-    Ew = np.column_stack([_interp_rows(t, E, ws), E[:, t > ws]])
-    x = tw - tw[0]
-    xc = x - x.mean()
-    slope = ((Ew - Ew.mean(axis=1, keepdims=True)) @ xc) / (xc @ xc)
-    drift = np.abs(slope) * (t_end - ws)
-    for i in range(m):
-        outside = np.flatnonzero(np.abs(Ep[i]) > thr[i])
-        if outside.size == 0:
-            ts, ecudy = 0.0, 0.0
-        else:
-            j = int(outside[-1])
-            if j == Ep.shape[1] - 1:
-                ts = float(tp[-1] - step_time)
-                ecudy = float(cum[i, -1])
-            else:
-                e0, e1 = Ep[i, j], Ep[i, j + 1]
-                level = thr[i] if e0 > 0 else -thr[i]
-                frac = (e0 - level) / (e0 - e1)
-                tb = tp[j] + frac * (tp[j + 1] - tp[j])
-                ts = float(tb - step_time)
-                eb = e0 + frac * (e1 - e0)
-                ecudy = float(cum[i, j] + 0.5 * (e0 + eb) * (tb - tp[j]))
-        steady = bool(step_time + ts <= ws and drift[i] <= 0.5 * band * qss[i])
-        out.append({
-            "ess_percent": float(ess[i]), "ess_conventional_percent": float(ess_conv[i]),
-            "ecu": float(ecu[i]), "ecuss": float(ecuss[i]), "ecudy": ecudy,
-            "ecudy_percent": ecudy / float(vs[i]) * 100.0,
-            "ecuss_percent": float(ecuss_pct[i]), "settling_time": ts, "t_cum": float(t_cum),
-            "steady": steady,
-        })
-    return out
+__all__ = ["METRIC_KEYS", "StepMetrics", "integrate", "pressure_loss", "step_metrics",
+           "step_metrics_batch"]

@@ -1,14 +1,17 @@
-"""Helpers shared by the subcommands: argument types, design loading, output."""
+"""Helpers shared by the subcommands: argument types, design loading, output.
+
+``jsonable`` and ``write_json`` are :mod:`flowdivider.files`'s (re-exported for the
+subcommands); ``table`` is :func:`flowdivider.text.table`.
+"""
 
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 
 from flowdivider.errors import ParameterError
-from flowdivider.files import jsonable
+from flowdivider.files import dumps, jsonable, write_json
 from flowdivider.text import table
 
 
@@ -68,7 +71,7 @@ def load_design(args: argparse.Namespace):
 
 def emit(args: argparse.Namespace, result: dict, text: str | None) -> None:
     if getattr(args, "json", False):
-        sys.stdout.write(json.dumps(jsonable(result), allow_nan=False) + "\n")
+        sys.stdout.write(dumps(result) + "\n")
     elif text:
         sys.stdout.write(text.rstrip("\n") + "\n")
 
@@ -85,4 +88,5 @@ __all__ = [
     "positive_int",
     "print_error",
     "table",
+    "write_json",
 ]

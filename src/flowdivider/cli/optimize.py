@@ -3,10 +3,9 @@
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
-from flowdivider.cli._common import add_design_args, jsonable, load_design, positive_int
+from flowdivider.cli._common import add_design_args, load_design, positive_int, write_json
 
 
 def register(sub: argparse._SubParsersAction, parents: list) -> None:
@@ -100,7 +99,7 @@ def run(args: argparse.Namespace) -> tuple[dict, str]:
     if args.out:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
-        (out / "valve_optimization.json").write_text(json.dumps(jsonable(d), indent=1) + "\n")
+        write_json(out / "valve_optimization.json", d)
         from flowdivider.plots.optimize_plots import plot_convergence, plot_pareto
 
         plot_convergence(res.runs, out / "convergence.png", names, [bounds[n] for n in names])

@@ -18,15 +18,14 @@ Failed evaluations are reported in the result (``failures``), not as an error.
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 from flowdivider.cli._common import (
     add_design_args,
-    jsonable,
     load_design,
     positive_float,
     positive_int,
+    write_json,
 )
 from flowdivider.errors import ParameterError
 
@@ -108,7 +107,7 @@ def run(args: argparse.Namespace) -> tuple[dict, str]:
         jpath = d / "hoq.json"
         files.append(str(jpath))
         out["files"] = files
-        jpath.write_text(json.dumps(jsonable(out), allow_nan=False, indent=1) + "\n")
+        write_json(jpath, out)
         text += "\nfiles: " + ", ".join(files)
     else:
         out["files"] = files

@@ -3,15 +3,14 @@
 from __future__ import annotations
 
 import argparse
-import json
 from pathlib import Path
 
 from flowdivider.cli._common import (
     add_design_args,
     finite_float,
-    jsonable,
     load_design,
     positive_float,
+    write_json,
 )
 
 
@@ -42,7 +41,8 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
     p.set_defaults(func=run)
 
 
-def build_scenario(args: argparse.Namespace, design):
+def build_scenario(args: argparse.Namespace):
+    """The scenario ``--scenario`` names, with the options that apply to it."""
     from flowdivider.errors import ParameterError
     from flowdivider.scenarios.scenario import get_scenario
 
@@ -57,7 +57,6 @@ def build_scenario(args: argparse.Namespace, design):
             opts["dP_fixed"] = args.dp_fixed
         if args.dp_l is not None:
             opts["dP_L"] = args.dp_l
-        opts["design"] = design
     elif args.dp_fixed is not None or args.dp_l is not None:
         raise ParameterError("--dp-fixed and --dp-l apply only to --scenario rig")
     if args.phi_frac_after is not None:
@@ -75,7 +74,7 @@ def run(args: argparse.Namespace) -> tuple[dict, str]:
     if args.backend not in BACKENDS:
         raise ParameterError(f"--backend {args.backend!r} is not one of {', '.join(BACKENDS)}")
     design = load_design(args)
-    scenario = build_scenario(args, design)
+    scenario = build_scenario(args)
     effects = Effects.ideal() if args.ideal else Effects()
     if args.without:
         effects = effects.without(*args.without)
@@ -86,7 +85,7 @@ def run(args: argparse.Namespace) -> tuple[dict, str]:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
         res.to_csv(out / "timeseries.csv")
-        (out / "metrics.json").write_text(json.dumps(jsonable(result), indent=2) + "\n")
+        write_json(out / "metrics.json", result)
         res.plot(out / "response.png")
         result["files"] = {k: str(out / k) for k in
                            ("timeseries.csv", "metrics.json", "response.png")}

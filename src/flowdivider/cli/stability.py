@@ -73,7 +73,7 @@ def _fmt(v: float | None, spec: str = ".4g") -> str:
 
 
 def run(args: argparse.Namespace) -> tuple[dict, str]:
-    from flowdivider.analysis.stability import stability, stability_map
+    from flowdivider.analysis.stability import stability
 
     design = load_design(args)
     if args.friction == "describing" and args.x_amp is None:
@@ -81,11 +81,39 @@ def run(args: argparse.Namespace) -> tuple[dict, str]:
     res = stability(design, phi_frac=args.phi_frac, Qs=args.qs, friction=args.friction,
                     x_amp=args.x_amp)
     out = res.to_dict()
+    lines = _result_lines(res)
+    smap = None
+    if args.map:
+        smap = _stability_map(design, res.linearization.Qs, args)
+        out["map"] = smap.to_dict()
+        lines += _map_lines(smap)
+    out_dir = Path(args.out) if args.out else (Path(".") if args.map else None)
+    figures: list[str] = []
+    if out_dir is not None:
+        figures = _write_figures(out_dir, res, smap)
+        lines += ["", "figures: " + ", ".join(figures)]
+    out["figures"] = figures
+    if not res.stable:
+        # interface.md: an unstable design is a physical failure, exit status 1 with
+        # one error line (the result is still printed, for scripts that want it)
+        args.exit_status = 1
+        args.exit_message = ("the design is unstable at this operating point: largest "
+                             f"eigenvalue real part {max(z.real for z in res.eigenvalues):.4g} "
+                             "1/s (Routh-Hurwitz: "
+                             f"{'stable' if res.routh_hurwitz_stable else 'unstable'})")
+    return out, "\n".join(lines)
+
+
+def _result_lines(res) -> list[str]:
+    """The operating point, the eigenvalue table and the two verdicts, as text."""
+    from flowdivider.model import S_PL1, S_PL2, S_PS
+
     lin = res.linearization
+    y0 = lin.y0
     lines = [
         f"Linearisation at phi/phi0 = {lin.phi_frac:g}, Q_s = {lin.Qs * 6e4:.4g} L/min, "
-        f"P_L1 = {lin.y0[5] / 1e6:.4g} MPa, P_L2 = {lin.y0[6] / 1e6:.4g} MPa, "
-        f"P_s = {lin.y0[2] / 1e6:.4g} MPa; friction: {lin.friction}"
+        f"P_L1 = {y0[S_PL1] / 1e6:.4g} MPa, P_L2 = {y0[S_PL2] / 1e6:.4g} MPa, "
+        f"P_s = {y0[S_PS] / 1e6:.4g} MPa; friction: {lin.friction}"
         + (f" (B_eq = {lin.friction_damping:.3g} N s/m)" if lin.friction_damping else ""),
         "9 valve states (x, v, Ps, Pa1, Pa2, PL1, PL2, Pb1, Pb2); the load lags Pc1, Pc2 "
         "(eigenvalues -1/tau_load) are left out.",
@@ -110,46 +138,45 @@ def run(args: argparse.Namespace) -> tuple[dict, str]:
         + (", roots on the imaginary axis" if rh.marginal else "") + ")",
         f"verdicts agree: {'yes' if res.agree else 'NO'}",
     ]
-    figures: list[str] = []
-    out_dir = Path(args.out) if args.out else (Path(".") if args.map else None)
-    smap = None
-    if args.map:
-        qs0 = lin.Qs
-        pl0 = design.PL_nom
-        smap = stability_map(design, MAP_PHI, [qs0 * k for k in MAP_Q_REL],
-                             [pl0 * k for k in MAP_P_REL], friction=args.friction,
-                             x_amp=args.x_amp)
-        out["map"] = smap.to_dict()
-        mrows = []
-        for r in smap.rows():
-            mrows.append((f"{r['phi_frac']:g}", f"{r['Qs'] * 6e4:.4g}",
-                          f"{r['load_pressure'] / 1e6:.4g}",
-                          "-" if r["error"] else ("yes" if r["stable"] else "NO"),
-                          "-" if r["error"] else ("yes" if r["routh_hurwitz_stable"] else "NO"),
-                          _fmt(r["spectral_abscissa"]), _fmt(r["min_damping_ratio"], ".3g"),
-                          (r["error"] or "")[:60]))
-        lines += ["", "Stability map (load orifices set for the given pressure, ideal split):",
-                  table(mrows, ("phi/phi0", "Q_s [L/min]", "P_L [MPa]", "stable", "Routh",
-                                "max Re [1/s]", "min zeta", "note"))]
-        lines.append(f"eigenvalue and Routh-Hurwitz verdicts agree at every point: "
-                     f"{'yes' if smap.all_agree else 'NO'}")
-        if not all(smap.solved):
-            lines.append("points marked '-' have no equilibrium (see note)")
-    if out_dir is not None:
-        from flowdivider.plots.stability_plots import plot_eigenvalues, plot_stability_map
+    return lines
 
-        figures.append(str(plot_eigenvalues(smap if smap is not None else res,
-                                            out_dir / "eigenvalues.png")))
-        if smap is not None:
-            figures.append(str(plot_stability_map(smap, out_dir / "stability_map.png")))
-        lines += ["", "figures: " + ", ".join(figures)]
-    out["figures"] = figures
-    if not res.stable:
-        # interface.md: an unstable design is a physical failure, exit status 1 with
-        # one error line (the result is still printed, for scripts that want it)
-        args.exit_status = 1
-        args.exit_message = ("the design is unstable at this operating point: largest "
-                             f"eigenvalue real part {max(z.real for z in res.eigenvalues):.4g} "
-                             "1/s (Routh-Hurwitz: "
-                             f"{'stable' if res.routh_hurwitz_stable else 'unstable'})")
-    return out, "\n".join(lines)
+
+def _stability_map(design, qs0: float, args: argparse.Namespace):
+    """The map over :data:`MAP_PHI` x :data:`MAP_Q_REL` x :data:`MAP_P_REL`."""
+    from flowdivider.analysis.stability import stability_map
+
+    pl0 = design.PL_nom
+    return stability_map(design, MAP_PHI, [qs0 * k for k in MAP_Q_REL],
+                         [pl0 * k for k in MAP_P_REL], friction=args.friction,
+                         x_amp=args.x_amp)
+
+
+def _map_lines(smap) -> list[str]:
+    """The stability map as a text table with its agreement line."""
+    mrows = []
+    for r in smap.rows():
+        mrows.append((f"{r['phi_frac']:g}", f"{r['Qs'] * 6e4:.4g}",
+                      f"{r['load_pressure'] / 1e6:.4g}",
+                      "-" if r["error"] else ("yes" if r["stable"] else "NO"),
+                      "-" if r["error"] else ("yes" if r["routh_hurwitz_stable"] else "NO"),
+                      _fmt(r["spectral_abscissa"]), _fmt(r["min_damping_ratio"], ".3g"),
+                      (r["error"] or "")[:60]))
+    lines = ["", "Stability map (load orifices set for the given pressure, ideal split):",
+             table(mrows, ("phi/phi0", "Q_s [L/min]", "P_L [MPa]", "stable", "Routh",
+                           "max Re [1/s]", "min zeta", "note")),
+             f"eigenvalue and Routh-Hurwitz verdicts agree at every point: "
+             f"{'yes' if smap.all_agree else 'NO'}"]
+    if not all(smap.solved):
+        lines.append("points marked '-' have no equilibrium (see note)")
+    return lines
+
+
+def _write_figures(out_dir: Path, res, smap) -> list[str]:
+    """eigenvalues.png (of the map if there is one) and stability_map.png."""
+    from flowdivider.plots.stability_plots import plot_eigenvalues, plot_stability_map
+
+    figures = [str(plot_eigenvalues(smap if smap is not None else res,
+                                    out_dir / "eigenvalues.png"))]
+    if smap is not None:
+        figures.append(str(plot_stability_map(smap, out_dir / "stability_map.png")))
+    return figures

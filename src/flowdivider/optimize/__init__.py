@@ -10,7 +10,11 @@ Independent of the valve model; any picklable objective plugs in::
   cache) -> :class:`OptimizeResult` / :class:`BothResult`;
 * :func:`pareto_front` (NSGA-II) -> :class:`ParetoResult`;
 * :class:`GoalSpec`, :func:`goal_attainment`, :class:`GoalObjective` (paper Eq. 15);
-* :class:`Evaluator`: serial, process pool or Dask, cache, JSON-lines log, resume;
+* :class:`Evaluator`: the one place objectives are called; it composes a runner
+  (:func:`make_runner`: :class:`SerialRunner`, :class:`ProcessRunner`,
+  :class:`DaskRunner`), the exact-key cache and resumable JSON-lines log
+  (:mod:`.runlog`) and :class:`Progress`; an objective raises :class:`Infeasible`
+  where a point is infeasible (value ``PENALTY + violation``);
 * :class:`ComplexRF`, :class:`GeneticAlgorithm`, :class:`NSGA2AskTell`: ask/tell.
 
 The GA, NSGA-II and goal names are imported lazily, so importing this package does
@@ -44,27 +48,39 @@ _API = {
     "goal_attainment": "goal",
     "Evaluator": "evaluate",
     "Evaluations": "evaluate",
-    "Progress": "evaluate",
-    "read_log": "evaluate",
+    "Infeasible": "evaluate",
     "PENALTY": "evaluate",
+    "Progress": "progress",
+    "read_log": "runlog",
+    "Runner": "runners",
+    "SerialRunner": "runners",
+    "ProcessRunner": "runners",
+    "DaskRunner": "runners",
+    "make_runner": "runners",
 }
 
 __all__ = [
     "ALGORITHMS",
     "BothResult",
     "ComplexRF",
+    "DaskRunner",
     "Evaluations",
     "Evaluator",
     "GeneticAlgorithm",
     "GoalObjective",
     "GoalSpec",
+    "Infeasible",
     "NSGA2AskTell",
     "OptimizeResult",
     "PENALTY",
     "ParetoResult",
+    "ProcessRunner",
     "Progress",
+    "Runner",
+    "SerialRunner",
     "goal_attainment",
     "make_optimizer",
+    "make_runner",
     "minimize",
     "minimize_both",
     "pareto_front",

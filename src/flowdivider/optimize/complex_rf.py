@@ -26,8 +26,10 @@ the project's design notes (``design/algorithms.md``):
 
      each retraction costs an evaluation.
 
-Failed evaluations (value ``>= infeasible``, by default the evaluator's penalty)
-are handled as Box (1965) handles implicit-constraint violations: such a point is
+Failed and infeasible evaluations (value ``>= infeasible``, by default the
+evaluator's :data:`~flowdivider.optimize.evaluate.PENALTY`, which an objective that
+raises, returns NaN or raises :class:`~flowdivider.optimize.evaluate.Infeasible`
+gets) are handled as Box (1965) handles implicit-constraint violations: such a point is
 never accepted (it is retracted towards the others), a complex point that failed
 is the first to be replaced, and failed values are left out of the forgetting
 spread (a penalty of 1e10 would otherwise age every point by ~1e8 per iteration
@@ -78,7 +80,8 @@ from typing import Any
 import numpy as np
 
 from flowdivider.errors import ParameterError
-from flowdivider.optimize.evaluate import PENALTY, as_bounds, as_count, as_seed
+from flowdivider.optimize.checks import as_bounds, as_count, as_seed
+from flowdivider.optimize.evaluate import PENALTY
 from flowdivider.validate import in_range
 
 ALPHA = 1.3
@@ -175,6 +178,13 @@ class ComplexRF:
         self._spread = 0.0
         self._next_m = 0  # next chain member: 0 reflection, j >= 1 j-th retraction
         self._last: np.ndarray | None = None  # last chain candidate asked
+
+    def describe(self) -> str:
+        """The settings, as text (for run configurations)."""
+        return (f"seed={self.seed}, k={self.k}, alpha={self.alpha!r}, beta={self.beta!r}, "
+                f"gamma={self.gamma!r}, xtol={self.xtol!r}, ftol={self.ftol!r}, "
+                f"batch={self.batch}, max_retractions={self.max_retractions}, "
+                f"infeasible={self.infeasible!r}")
 
     # ------------------------------------------------------------------ protocol
     @property

@@ -26,7 +26,7 @@ from typing import Any
 import numpy as np
 
 from flowdivider.errors import ParameterError
-from flowdivider.optimize.evaluate import as_bounds, as_count, as_seed
+from flowdivider.optimize.checks import as_bounds, as_count, as_seed
 from flowdivider.validate import in_range
 
 #: Generations without relative improvement above ``ftol`` before the GA stops.
@@ -157,6 +157,7 @@ class GeneticAlgorithm(PymooAskTell):
         self.pop_size, self.n_offsprings = pop, noff
         self.period = as_count("period", period)
         self.ftol = in_range("ftol", ftol, 0.0)
+        self.eliminate_duplicates = bool(eliminate_duplicates)
         algorithm = GA(
             pop_size=pop, n_offsprings=noff, eliminate_duplicates=bool(eliminate_duplicates)
         )
@@ -164,6 +165,12 @@ class GeneticAlgorithm(PymooAskTell):
         self.best_f = math.inf
         self.best_x: np.ndarray | None = None
         self._best_per_generation: list[float] = []
+
+    def describe(self) -> str:
+        """The settings, as text (for run configurations)."""
+        return (f"seed={self.seed}, pop_size={self.pop_size}, n_offsprings={self.n_offsprings}, "
+                f"period={self.period}, ftol={self.ftol!r}, "
+                f"eliminate_duplicates={self.eliminate_duplicates}")
 
     def tell(self, X: Any, F: Any) -> None:  # noqa: D102 - documented in the base class
         X = np.asarray(X, dtype=float)

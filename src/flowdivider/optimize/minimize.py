@@ -28,6 +28,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from flowdivider.errors import ParameterError
+from flowdivider.files import write_json
 from flowdivider.optimize.complex_rf import ComplexRF
 from flowdivider.optimize.evaluate import (
     CONNECT_TIMEOUT,
@@ -38,7 +39,6 @@ from flowdivider.optimize.evaluate import (
     as_seed,
     as_workers,
     describe_function,
-    write_json,
 )
 from flowdivider.validate import finite
 
@@ -321,6 +321,33 @@ def make_optimizer(
     return cls(bounds, seed=seed, **opts)
 
 
+def _check_optimizer(optimizer: Any, lb: np.ndarray, ub: np.ndarray, options: Any,
+                     penalty: float) -> AskTell:
+    """An algorithm object given to :func:`minimize`: the protocol, its bounds, its
+    infeasibility threshold (failed evaluations, valued ``penalty``, must be infeasible)."""
+    if not isinstance(optimizer, AskTell):
+        raise ParameterError(
+            f"algorithm = {optimizer!r} is not one of {', '.join(map(repr, ALGORITHMS))} "
+            "nor an ask/tell object (name, status, message, done, ask(), tell(X, F))"
+        )
+    if options is not None:
+        raise ParameterError("options apply to an algorithm given by name; configure the "
+                             f"{type(optimizer).__name__} object instead")
+    own = (getattr(optimizer, "lb", None), getattr(optimizer, "ub", None))
+    if own[0] is not None and own[1] is not None and not (
+        np.array_equal(own[0], lb) and np.array_equal(own[1], ub)
+    ):
+        raise ParameterError(f"algorithm: the {type(optimizer).__name__} object was built "
+                             "for other bounds than the bounds given to minimize")
+    threshold = getattr(optimizer, "infeasible", None)
+    if threshold is not None and threshold > penalty:
+        raise ParameterError(
+            f"algorithm: infeasible = {threshold:g} is above penalty = {penalty:g}, so "
+            "failed evaluations would look feasible; build it with infeasible <= penalty"
+        )
+    return optimizer
+
+
 def _validate_common(
     func: Any,
     bounds: Any,
@@ -384,7 +411,7 @@ def run_logged(func: Callable, optimizers: Sequence[AskTell], budget: int, confi
 def minimize(
     func: Callable[[np.ndarray], float],
     bounds: Sequence[tuple[float, float]],
-    algorithm: str = "complex",
+    algorithm: str | AskTell = "complex",
     budget: int = 2000,
     seed: int = 1,
     workers: int | None = 1,
@@ -404,12 +431,17 @@ def minimize(
     func : callable
         ``func(x) -> float`` for a 1-D float array ``x``; picklable (module-level)
         for ``workers > 1`` or Dask.  Exceptions, NaN and infinities are recorded
-        and penalised (value ``penalty``), never fatal.
+        and penalised (value ``penalty``), never fatal; a point where ``func``
+        raises :class:`~flowdivider.optimize.evaluate.Infeasible` is valued
+        ``penalty + violation`` and never accepted by Complex-RF.
     bounds : sequence of (low, high)
         Finite, ``low < high`` for each parameter.
-    algorithm : {"complex", "ga"}
+    algorithm : {"complex", "ga"} or AskTell
         Complex-RF (:class:`~flowdivider.optimize.complex_rf.ComplexRF`) or pymoo's
-        GA (:class:`~flowdivider.optimize.ga.GeneticAlgorithm`).
+        GA (:class:`~flowdivider.optimize.ga.GeneticAlgorithm`) by name, or an
+        ask/tell object not yet run (e.g. ``ComplexRF(bounds, seed=2, k=12)``, or
+        anything satisfying :class:`AskTell`) built for the same ``bounds``; its own
+        seed (attribute ``seed``) then replaces ``seed``.
     budget : int
         Maximum number of evaluations, >= 1.
     seed : int
@@ -428,8 +460,8 @@ def minimize(
     progress : bool
         Throttled progress on stderr.
     options : dict, optional
-        Keyword arguments of the algorithm class (e.g. ``{"xtol": 1e-6}`` or
-        ``{"pop_size": 50}``).
+        Keyword arguments of the algorithm class named (e.g. ``{"xtol": 1e-6}`` or
+        ``{"pop_size": 50}``); not with an algorithm object.
     penalty : float
         Value given to failed evaluations.
     timeout : float
@@ -442,10 +474,17 @@ def minimize(
     lb, ub, budget, seed, workers, penalty = _validate_common(
         func, bounds, budget, seed, workers, out, resume, penalty
     )
-    cls = _algorithm_class(algorithm)
-    opts = _check_options(algorithm, cls, options)
-    optimizer = make_optimizer(algorithm, np.column_stack([lb, ub]), seed, opts, penalty)
-    config = _config("minimize", func, lb, ub, budget, seed, {algorithm: opts}, float(penalty))
+    if isinstance(algorithm, str):
+        cls = _algorithm_class(algorithm)
+        opts = _check_options(algorithm, cls, options)
+        optimizer = make_optimizer(algorithm, np.column_stack([lb, ub]), seed, opts, penalty)
+        settings: dict[str, Any] = opts
+    else:
+        optimizer = _check_optimizer(algorithm, lb, ub, options, penalty)
+        algorithm, seed = optimizer.name, getattr(optimizer, "seed", seed)
+        settings = {"object": describe_function(optimizer)}
+    config = _config("minimize", func, lb, ub, budget, seed, {algorithm: settings},
+                     float(penalty))
     (trace,) = run_logged(func, [optimizer], budget, config, workers=workers,
                           scheduler=scheduler, out=out, resume=resume, penalty=penalty,
                           progress=progress, timeout=timeout)

@@ -19,7 +19,8 @@ from typing import Any
 import numpy as np
 
 from flowdivider.errors import ParameterError
-from flowdivider.optimize.evaluate import CONNECT_TIMEOUT, PENALTY, as_count, write_json
+from flowdivider.files import write_json
+from flowdivider.optimize.evaluate import CONNECT_TIMEOUT, PENALTY, as_count
 from flowdivider.optimize.ga import PymooAskTell, default_pop_size
 from flowdivider.optimize.goal import GoalSpec
 from flowdivider.optimize.minimize import RESULT_NAME, _config, _validate_common, run_logged

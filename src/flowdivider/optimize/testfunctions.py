@@ -79,3 +79,25 @@ def process_id(x: np.ndarray, delay: float = 0.05) -> float:
 
     time.sleep(delay)
     return float(os.getpid())
+
+
+def infeasible_sphere(x: np.ndarray) -> float:
+    """:func:`sphere` on ``x[0] <= 0.5``; beyond, infeasible (violation ``x[0] - 0.5``).
+
+    An implicit constraint of the kind Box (1965) handles: the objective is not
+    defined there and says so by raising :class:`~flowdivider.optimize.evaluate.Infeasible`.
+    The constrained minimum is still ``f = 0`` at ``x = 0``.
+    """
+    from flowdivider.optimize.evaluate import Infeasible
+
+    x = np.asarray(x, dtype=float)
+    if x[0] > 0.5:
+        raise Infeasible("infeasible_sphere: x[0] > 0.5", violation=float(x[0] - 0.5))
+    return sphere(x)
+
+
+def exit_process(x: np.ndarray) -> float:
+    """Kill the process that evaluates it (a worker dying mid-task); for tests only."""
+    import os
+
+    os._exit(3)

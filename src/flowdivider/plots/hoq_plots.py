@@ -12,10 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from flowdivider.errors import ParameterError
-from flowdivider.plots.response import new_figure, save
+from flowdivider.plots.figure import new_figure, save_figure
 
-_SUFFIXES = (".png", ".svg")
 #: mathtext labels of the paper's parameters
 LABELS = {"r": "$r$", "b": "$b$", "delta": r"$\delta$", "dPt": r"$\Delta P_t$",
           "PoPt": "$P_o/P_t$", "Fo": "$F_o$", "trim": r"$t_{rim}$"}
@@ -62,10 +60,6 @@ def plot_hoq(hoq: Any, path: str | Path, title: str | None = None) -> Path:
     from matplotlib import colormaps
     from matplotlib.colors import BoundaryNorm, ListedColormap
 
-    p = Path(path)
-    if p.suffix.lower() not in _SUFFIXES:
-        raise ParameterError(f"figure file {str(p)!r} must end in .png or .svg")
-    p.parent.mkdir(parents=True, exist_ok=True)
     computed = np.asarray(hoq.scores, float)
     paper = np.array([[np.nan if v is None else float(v) for v in row]
                       for row in hoq.paper_table1], float)
@@ -92,4 +86,4 @@ def plot_hoq(hoq: Any, path: str | Path, title: str | None = None) -> Path:
                      f"{ag.within_one:.0%} of {ag.n_cells} cells  (weight in brackets, "
                      "D = demand)")
     fig.suptitle(title, fontsize="medium")
-    return save(fig, p)
+    return save_figure(fig, path)

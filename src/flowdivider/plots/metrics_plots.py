@@ -1,7 +1,8 @@
 """Pictures of the step-test metrics: the paper's Fig. 6 and Figs. 11-12.
 
-matplotlib's object interface with the Agg canvas (no display, no global state);
-the output format follows the file suffix (``.png`` or ``.svg``).  Flows are shown in
+matplotlib's object interface with the Agg canvas (no display, no global state,
+:mod:`flowdivider.plots.figure`); the output format follows the file suffix (``.png``
+or ``.svg``) and a missing directory is created.  Flows are shown in
 L/min and volumes in L (plot labels are an edge of the package; data stay SI).
 """
 
@@ -11,33 +12,14 @@ from pathlib import Path
 
 import numpy as np
 
-from flowdivider.errors import ParameterError
+from flowdivider.plots.figure import new_figure, save_figure
 from flowdivider.units import LITRE, LPM
 from flowdivider.validate import finite_array
 
-_FORMATS = {".png": "png", ".svg": "svg"}
-
 
 def _figure(nrows: int = 1, height: float = 4.5):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(7.5, height), layout="constrained")
-    FigureCanvasAgg(fig)
-    axes = fig.subplots(nrows, 1, squeeze=False)[:, 0]
-    return fig, axes
-
-
-def _save(fig, path) -> Path:
-    p = Path(path)
-    fmt = _FORMATS.get(p.suffix.lower())
-    if fmt is None:
-        raise ParameterError(f"plot path {str(path)!r} must end in .png or .svg")
-    if not p.parent.exists():
-        raise ParameterError(f"plot path {str(path)!r}: directory {str(p.parent)!r} "
-                             "does not exist")
-    fig.savefig(p, format=fmt, dpi=150)
-    return p
+    fig, axes = new_figure(nrows, 1, (7.5, height))
+    return fig, axes[:, 0]
 
 
 def plot_error_shading(t, q_l1, q_l2, metrics, path) -> Path:
@@ -93,7 +75,7 @@ def plot_error_shading(t, q_l1, q_l2, metrics, path) -> Path:
         f"E_CUDY = {m.ecudy / LITRE:.3g} L   t_s = {m.settling_time:.3g} s", fontsize=9)
     ax.legend(fontsize=7, ncol=3, loc="best")
     ax.grid(alpha=0.3)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_repeatability(rep, path) -> Path:
@@ -134,7 +116,7 @@ def plot_repeatability(rep, path) -> Path:
     ax2.legend(fontsize=7)
     for a in (ax, ax2):
         a.grid(alpha=0.3)
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 __all__ = ["plot_error_shading", "plot_repeatability"]

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from flowdivider.plots.response import new_figure, save
+from flowdivider.plots.figure import new_figure, save_figure
 
 
 def plot_convergence(runs: dict[str, Any], path: str | Path, names: tuple[str, ...],
@@ -38,7 +38,7 @@ def plot_convergence(runs: dict[str, Any], path: str | Path, names: tuple[str, .
     a.set_ylim(-0.05, 1.05)
     a.grid(True, alpha=0.3)
     a.legend(ncol=len(names), fontsize="small", title="solid: first run, dashed: second")
-    return save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_pareto(pareto: Any, path: str | Path, mark: np.ndarray | None = None,
@@ -58,4 +58,4 @@ def plot_pareto(pareto: Any, path: str | Path, mark: np.ndarray | None = None,
     a.set_ylabel(labels[1])
     a.grid(True, alpha=0.3)
     a.set_title(f"NSGA-II Pareto front ({pareto.evaluations} evaluations)")
-    return save(fig, path)
+    return save_figure(fig, path)

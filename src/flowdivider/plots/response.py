@@ -1,27 +1,22 @@
-"""Response plots: flows and pressures versus time (paper Figs. 5, 9, 10, 13)."""
+"""Response plots: flows and pressures versus time (paper Figs. 5, 9, 10, 13), and the
+steady flow-ratio curve (Eq. 6).
+
+Flows in L/min, pressures in bar, positions in mm: plot labels are an edge of the
+package; the data stay SI.  PNG or SVG by the file suffix (:func:`save`).
+"""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+from flowdivider.plots.figure import new_figure, save_figure
 from flowdivider.units import BAR, LPM, MM
 
-
-def new_figure(rows: int = 1, cols: int = 1, size: tuple[float, float] = (7.0, 4.0)):
-    """A matplotlib Figure (no pyplot state, Agg canvas) and its axes."""
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=size, layout="constrained")
-    axes = fig.subplots(rows, cols, squeeze=False)
-    return fig, axes
-
-
-def save(fig: Any, path: str | Path) -> Path:
-    """Save as PNG or SVG by the suffix of ``path``."""
-    path = Path(path)
-    fig.savefig(path, dpi=110)
-    return path
+#: the package's one figure-saving rule (:func:`flowdivider.files.save_figure`), under the
+#: name the plot modules have always called
+save = save_figure
 
 
 def plot_response(res: Any, path: str | Path, title: str | None = None) -> Path:
@@ -54,3 +49,54 @@ def plot_response(res: Any, path: str | Path, title: str | None = None) -> Path:
             row.axvline(ts, color="0.5", ls=":", lw=1)
     fig.suptitle(title or f"{res.scenario.name} scenario ({res.backend} backend)")
     return save(fig, path)
+
+
+def plot_load_flows(results: Sequence[Any], labels: Sequence[str], path: str | Path,
+                    size: tuple[float, float] = (7.0, 4.0)) -> Path:
+    """Load flows ``Q_L1`` (solid) and ``Q_L2`` (dashed) of several results on one axis.
+
+    Parameters
+    ----------
+    results : sequence of SimulationResult
+    labels : sequence of str
+        One legend label per result.
+    path : str or Path
+        ``.png`` or ``.svg``.
+    """
+    fig, ax = new_figure(1, 1, size)
+    a = ax[0, 0]
+    for res, lab in zip(results, labels, strict=True):
+        a.plot(res.t, res.QL1 / LPM, label=f"Q_L1, {lab}")
+        a.plot(res.t, res.QL2 / LPM, "--", label=f"Q_L2, {lab}")
+    a.set_xlabel("time [s]")
+    a.set_ylabel("load flow [L/min]")
+    a.grid(True, alpha=0.3)
+    a.legend(fontsize="small")
+    return save(fig, path)
+
+
+def plot_ratio_curve(phi_frac, curves: Sequence[tuple[Any, str, str]], path: str | Path,
+                     size: tuple[float, float] = (7.0, 4.2)) -> Path:
+    """Flow ratio ``Q_L1/Q_L2`` versus spool angle ``phi/phi0`` on a log axis.
+
+    Parameters
+    ----------
+    phi_frac : array
+        Spool angles ``phi/phi0`` [-].
+    curves : sequence of (ratios, matplotlib format, label)
+        One curve per entry, each with a ratio [-] per angle.
+    path : str or Path
+        ``.png`` or ``.svg``.
+    """
+    fig, ax = new_figure(1, 1, size)
+    a = ax[0, 0]
+    for ratios, style, label in curves:  # open markers: the curves overlap
+        a.semilogy(phi_frac, ratios, style, mfc="none", label=label)
+    a.set_xlabel("spool angle  phi/phi0 [-]")
+    a.set_ylabel("flow ratio  Q_L1/Q_L2 [-]")
+    a.grid(True, which="both", alpha=0.3)
+    a.legend()
+    return save(fig, path)
+
+
+__all__ = ["new_figure", "plot_load_flows", "plot_ratio_curve", "plot_response", "save"]

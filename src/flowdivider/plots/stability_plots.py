@@ -1,7 +1,8 @@
 """Stability figures: the eigenvalue map and the stability-map picture.
 
 matplotlib with the Agg canvas and no pyplot state (safe in worker processes and
-tests); the format follows the file suffix, ``.png`` or ``.svg``.
+tests, :mod:`flowdivider.plots.figure`); the format follows the file suffix, ``.png``
+or ``.svg``.
 """
 
 from __future__ import annotations
@@ -11,34 +12,21 @@ from pathlib import Path
 import numpy as np
 
 from flowdivider.errors import ParameterError
+from flowdivider.plots.figure import figure, save_figure
 
-_SUFFIXES = (".png", ".svg")
 _COLOR_BY = {"phi_frac": ("phi_frac", "phi/phi0 [-]", 1.0),
              "Qs": ("Qs", "Q_s [L/min]", 6e4),
              "load_pressure": ("load_pressure", "load pressure [MPa]", 1e-6)}
 
 
 def _figure(width: float = 7.0, height: float = 5.0):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(width, height), layout="constrained")
-    FigureCanvasAgg(fig)
-    return fig
-
-
-def _save(fig, path: str | Path) -> Path:
-    p = Path(path)
-    if p.suffix.lower() not in _SUFFIXES:
-        raise ParameterError(f"figure file {str(p)!r} must end in .png or .svg")
-    p.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(p, dpi=150)
-    return p
+    return figure((width, height))
 
 
 def _points(results, color_by: str):
     """(eigenvalue arrays, colour values) from a StabilityMap or StabilityResult(s)."""
     from flowdivider.analysis.stability import StabilityMap, StabilityResult
+    from flowdivider.model import S_PL1
 
     if color_by not in _COLOR_BY:
         raise ParameterError(f"color_by = {color_by!r}; use one of {', '.join(_COLOR_BY)}")
@@ -57,7 +45,7 @@ def _points(results, color_by: str):
         elif attr == "Qs":
             v = lin.Qs
         else:  # load pressure of branch 1 at the equilibrium
-            v = float(lin.y0[5])
+            v = float(lin.y0[S_PL1])
         eigs.append(r.eigenvalues)
         vals.append(v * factor)
     return eigs, vals
@@ -102,7 +90,7 @@ def plot_eigenvalues(results, path: str | Path, *, color_by: str = "phi_frac",
     ax.grid(True, which="major", alpha=0.3)
     ax.legend(loc="upper left", fontsize="small")
     ax.set_title(title or "Eigenvalues of the linearised valve")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 def plot_stability_map(smap, path: str | Path, *, title: str | None = None) -> Path:
@@ -151,7 +139,7 @@ def plot_stability_map(smap, path: str | Path, *, title: str | None = None) -> P
     agree = "agree everywhere" if smap.all_agree else "DISAGREE somewhere"
     fig.suptitle(title or f"Stability map: {n_unst} of {len(smap)} points unstable; "
                  f"eigenvalue and Routh-Hurwitz verdicts {agree}")
-    return _save(fig, path)
+    return save_figure(fig, path)
 
 
 __all__ = ["plot_eigenvalues", "plot_stability_map"]

@@ -77,7 +77,7 @@ class Report:
     def figure(self, path: Path, caption: str) -> None:
         path = Path(path)
         data = base64.b64encode(path.read_bytes()).decode("ascii")
-        mime = "image/svg+xml" if path.suffix == ".svg" else "image/png"
+        mime = "image/svg+xml" if path.suffix.lower() == ".svg" else "image/png"
         self.n_figures += 1
         self.parts.append(
             f'<figure><img alt="{esc(caption)}" src="data:{mime};base64,{data}">'

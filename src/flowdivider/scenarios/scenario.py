@@ -7,24 +7,29 @@ model's parameter vector and one input signal per model input (``Qs``, ``phi_fra
 returns everything a backend needs: parameters, signals cut into segments at every input
 jump, output times, and the settled initial state from the static solve.
 
-Load models
+Composition
 -----------
-* **Load orifice** to tank (``Pc = 0``): ``Q_L = Cd A_L sqrt(2 (P_L - Pc)/rho)``, the
-  paper's standard test (Sec. 4).
-* **Pressure-setting load** (the rig's counterbalance valves, Sec. 5 / Fig. 8): a
-  relief-type characteristic, a setting ``Pc`` plus an orifice override of area
-  ``A_cb``, ``Q_L = Cd A_cb sqrt(2 (P_L - Pc)/rho)``; the setting follows its command
-  with a first-order lag ``dPc/dt = (Pc_cmd - Pc)/tau_load`` (the valve "took some time
-  to respond", Sec. 5).
-* **Bypass valve** (Fig. 8's three-way valve): at ``step_time`` branch 1's load is
-  switched out, so its setting command drops by ``dP_L``; the lag makes the drop
-  "not a true step", as in the paper's Fig. 10.
+:meth:`Scenario.prepare` composes, for the design it is given:
+
+* the **hardware** (:meth:`Scenario.hardware`): the test circuit's plumbing, expressed
+  relative to the design (``volume_factor`` on its volumes, a pilot line of
+  ``pilot_fraction`` times its own groove resistance), so every design runs the rig with
+  its own volumes and pilot line; the rig's external fixed orifices are sized for
+  ``dP_fixed`` at ``Qs/2`` through that design's bridges;
+* the **source**: a constant flow ``Qs``;
+* the **rotation**: the spool angle ``phi_frac``, constant or a ramp (ratio step);
+* the **two loads**, components of :mod:`flowdivider.scenarios.loads` chosen by
+  ``load``: ``"orifice"`` (load orifices to tank sized for the design's ``PL_nom``, the
+  paper's standard test, Sec. 4) or ``"setting"`` (the rig's counterbalance valves with
+  the bypass step on branch 1, Sec. 5 / Fig. 8).
 """
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, field, replace
+import warnings
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field, replace
+from functools import cached_property
 from typing import Any
 
 import numpy as np
@@ -32,7 +37,8 @@ import numpy as np
 from flowdivider import model as m
 from flowdivider.design import ValveDesign
 from flowdivider.errors import ParameterError
-from flowdivider.scenarios.signals import Constant, Ramp, Segment, Signal, Step, segments, stepper
+from flowdivider.scenarios.loads import Load, LoadContext, OrificeLoad, SettingLoad
+from flowdivider.scenarios.signals import Constant, Ramp, Segment, Signal, segments, stepper
 from flowdivider.sizing import Sizing, fixed_orifice_area, size_design
 from flowdivider.validate import in_range, positive
 
@@ -41,7 +47,12 @@ SCENARIO_NAMES = ("standard", "rig", "ratio-step")
 
 @dataclass(frozen=True)
 class Prepared:
-    """A scenario made concrete for one design: what a simulation backend integrates."""
+    """A scenario made concrete for one design: what a simulation backend integrates.
+
+    ``design`` is the design as the scenario's hardware realises it (the rig's volumes
+    and pilot line applied), ``loads`` the two load components (branch 1, branch 2)
+    whose signals are ``signals[2:]``.
+    """
 
     scenario: Scenario
     design: ValveDesign
@@ -55,6 +66,30 @@ class Prepared:
     phi_frac_desired: float
     cda_ratio: float
     qs: float
+    loads: tuple[Load, ...] = ()
+
+
+def _orifice_loads(sc: Scenario, design: ValveDesign) -> tuple[Load, Load]:
+    # both orifices sized for the design's nominal load pressure at this flow (Eq. 2
+    # inverted, paper Sec. 4: both loads 10 MPa); branch 1 stepped to PL1_after, except
+    # in a ratio step, which holds the loads while the spool turns
+    step = sc.PL1_after if sc.phi_frac_after is None else None
+    return (OrificeLoad(P_L=design.PL_nom, P_L_after=step, step_time=sc.step_time),
+            OrificeLoad(P_L=design.PL_nom, P_L_after=None, step_time=sc.step_time))
+
+
+def _setting_loads(sc: Scenario, design: ValveDesign) -> tuple[Load, Load]:
+    # the rig's counterbalance valves, both set to P_L0; branch 1 bypassed at the step
+    def one(drop: float) -> SettingLoad:
+        return SettingLoad(P_set=sc.P_L0, A_cb=sc.A_cb, tau_load=sc.tau_load,
+                           dP_bypass=drop, step_time=sc.step_time)
+
+    return one(sc.dP_L), one(0.0)
+
+
+#: how each value of :attr:`Scenario.load` connects its two load components
+LOAD_BUILDERS: dict[str, Callable[[Scenario, ValveDesign], tuple[Load, Load]]] = {
+    "orifice": _orifice_loads, "setting": _setting_loads}
 
 
 @dataclass(frozen=True)
@@ -81,13 +116,17 @@ class Scenario:
         Spool angle ``phi/phi0`` before the disturbance [-].
     phi_frac_after : float or None
         Spool angle after a ratio step (``ratio-step``); None: no rotation.
+    rotate_time : float
+        Duration of the ratio step's rotation ramp [s].
     Qs : float or None
         Source flow [m^3/s]; None: the design's ``Qs_nom``.
     load : str
-        ``"orifice"`` (load orifices to tank) or ``"setting"`` (pressure-setting loads).
+        ``"orifice"`` (load orifices to tank) or ``"setting"`` (pressure-setting loads);
+        the components are :class:`~flowdivider.scenarios.loads.OrificeLoad` and
+        :class:`~flowdivider.scenarios.loads.SettingLoad` (see :data:`LOAD_BUILDERS`).
     PL1_after : float or None
         ``orifice`` load: branch-1 steady load pressure after the step [Pa] (15 MPa in
-        the paper); the load orifice is sized for it.
+        the paper); the load orifice is sized for it.  Ignored in a ratio step.
     P_L0 : float
         ``setting`` load: both load settings before the step [Pa].
     dP_L : float
@@ -100,8 +139,14 @@ class Scenario:
     A_cb : float
         Override orifice area of a pressure-setting load [m^2].
     design_changes : tuple of (name, value)
-        Design parameters the scenario's hardware changes (rig plumbing volumes, pilot
-        line), applied on top of the user's design.
+        Design parameters set to absolute values by the scenario's hardware, applied on
+        top of the user's design (before ``volume_factor`` and ``pilot_fraction``).
+    volume_factor : float
+        Factor on the design's own ``V_s, V_a, V_L`` [-]: the test circuit's plumbing
+        (1: the valve alone).
+    pilot_fraction : float or None
+        Pilot-line resistance ``R_pilot`` as a fraction of the design's own groove
+        resistance ``R_g`` [-]; None: the design's ``R_pilot``.
     """
 
     name: str
@@ -123,6 +168,8 @@ class Scenario:
     dt_fine: float = 5e-5
     fine_span: float = 0.02
     design_changes: tuple[tuple[str, float], ...] = field(default_factory=tuple)
+    volume_factor: float = 1.0
+    pilot_fraction: float | None = None
 
     def __post_init__(self) -> None:
         positive("t_end", self.t_end, "s")
@@ -135,8 +182,9 @@ class Scenario:
                      high_open=True)
         if self.Qs is not None:
             positive("Qs", self.Qs, "m^3/s")
-        if self.load not in ("orifice", "setting"):
-            raise ParameterError(f"load = {self.load!r} is not one of 'orifice', 'setting'")
+        if self.load not in LOAD_BUILDERS:
+            raise ParameterError(
+                f"load = {self.load!r} is not one of {', '.join(map(repr, LOAD_BUILDERS))}")
         if self.PL1_after is not None:
             positive("PL1_after", self.PL1_after, "Pa")
         positive("P_L0", self.P_L0, "Pa")
@@ -148,6 +196,9 @@ class Scenario:
         positive("rotate_time", self.rotate_time, "s")
         in_range("dt_fine", self.dt_fine, 0.0, self.dt_out, low_open=True, unit="s")
         in_range("fine_span", self.fine_span, 0.0, self.t_end, unit="s")
+        positive("volume_factor", self.volume_factor)
+        if self.pilot_fraction is not None:
+            in_range("pilot_fraction", self.pilot_fraction, 0.0, 10.0)
 
     def with_options(self, **options: Any) -> Scenario:
         """A copy with options changed (unknown names refused)."""
@@ -159,48 +210,46 @@ class Scenario:
         return replace(self, **options)
 
     def to_dict(self) -> dict[str, Any]:
-        from dataclasses import asdict
-
         d = asdict(self)
         d["design_changes"] = dict(self.design_changes)
         return d
 
-    # ------------------------------------------------------------------ build
+    # ------------------------------------------------------------------ components
     def hardware(self, design: ValveDesign) -> ValveDesign:
-        """The design as the scenario's hardware realises it (rig volumes, pilot line)."""
-        return design.with_values(**dict(self.design_changes)) if self.design_changes else design
+        """The design as the scenario's hardware realises it (rig volumes, pilot line).
 
-    def prepare(self, design: ValveDesign | None = None, effects: m.Effects | None = None,
-                ) -> Prepared:
-        """Make the scenario concrete for ``design`` (default: paper Table 3)."""
-        d = self.hardware(design or ValveDesign())
-        s = size_design(d)
-        qs = d.Qs_nom if self.Qs is None else self.Qs
-        A_o1 = A_o2 = None
-        if self.dP_fixed is not None:
-            A_o1 = A_o2 = fixed_orifice_area(d, qs / 2.0, self.dP_fixed)
-        p = m.build_params(d, effects, sizing=s, A_o1=A_o1, A_o2=A_o2,
-                           tau_load=self.tau_load)
+        ``design_changes`` first, then ``volume_factor`` on that design's ``V_s, V_a,
+        V_L`` and a pilot line of ``pilot_fraction`` times its own groove resistance:
+        the plumbing is relative to the design, so each candidate runs on its own.
+        """
+        d = design.with_values(**dict(self.design_changes)) if self.design_changes else design
+        rel: dict[str, float] = {}
+        if self.volume_factor != 1.0:
+            f = self.volume_factor
+            rel.update(V_s=d.V_s * f, V_a=d.V_a * f, V_L=d.V_L * f)
+        if self.pilot_fraction is not None:
+            rel["R_pilot"] = self.pilot_fraction * size_design(d).R_g
+        return d.with_values(**rel) if rel else d
+
+    def loads(self, design: ValveDesign) -> tuple[Load, Load]:
+        """The two load components (branch 1, branch 2) connected to ``design``."""
+        return LOAD_BUILDERS[self.load](self, design)
+
+    def rotation(self) -> Signal:
+        """The spool angle ``phi_frac(t)``: constant, or a ramp of ``rotate_time``."""
+        if self.phi_frac_after is None:
+            return Constant(self.phi_frac)
         ts = self.step_time
-        phi_sig: Signal = Constant(self.phi_frac)
-        if self.phi_frac_after is not None:
-            phi_sig = Ramp(ts, ts + self.rotate_time, self.phi_frac, self.phi_frac_after)
-        if self.load == "orifice":
-            # load orifices sized for the design's nominal load pressure at this flow
-            # (Eq. 2 inverted, paper Sec. 4: both loads 10 MPa at steady state)
-            a_l = s.A_L * (qs / d.Qs_nom)
-            a_l1: Signal = Constant(a_l)
-            if self.PL1_after is not None and self.phi_frac_after is None:
-                a_l1 = Step(ts, a_l, a_l * math.sqrt(d.PL_nom / self.PL1_after))
-            signals: tuple[Signal, ...] = (Constant(qs), phi_sig, a_l1, Constant(a_l),
-                                           Constant(0.0), Constant(0.0))
-        else:
-            pc1: Signal = Constant(self.P_L0)
-            if self.dP_L > 0:
-                pc1 = Step(ts, self.P_L0, self.P_L0 - self.dP_L)
-            signals = (Constant(qs), phi_sig, Constant(self.A_cb), Constant(self.A_cb),
-                       pc1, Constant(self.P_L0))
-        segs = segments(signals, self.t_end)
+        return Ramp(ts, ts + self.rotate_time, self.phi_frac, self.phi_frac_after)
+
+    def output_times(self) -> np.ndarray:
+        """Output grid [s]: every ``dt_out``, plus every ``dt_fine`` for ``fine_span``
+        after the disturbance (a fresh copy of a grid computed once per scenario)."""
+        return self._output_grid.copy()
+
+    @cached_property
+    def _output_grid(self) -> np.ndarray:
+        ts = self.step_time
         n = int(round(self.t_end / self.dt_out))
         t_out = np.linspace(0.0, self.t_end, n + 1)
         t1 = min(ts + self.fine_span, self.t_end)
@@ -208,14 +257,51 @@ class Scenario:
         t_out = np.unique(np.concatenate([t_out, fine]))
         # the two grids meet at rounding distance (0.417 and 0.41700000000000004):
         # keep one of each such pair, so that times stay distinct in every export
-        t_out = t_out[np.concatenate(([True], np.diff(t_out) > 1e-9 * self.t_end))]
-        u0 = np.array([sg.right(0.0) for sg in signals])
+        return t_out[np.concatenate(([True], np.diff(t_out) > 1e-9 * self.t_end))]
+
+    # ------------------------------------------------------------------ build
+    def prepare(self, design: ValveDesign | None = None, effects: m.Effects | None = None,
+                ) -> Prepared:
+        """Make the scenario concrete for ``design`` (default: paper Table 3).
+
+        Composes the hardware, the source, the rotation and the two loads (see the
+        module docstring) into the model's parameters and input signals.
+        """
+        d = self.hardware(design or ValveDesign())
+        s = size_design(d)
+        qs = d.Qs_nom if self.Qs is None else self.Qs
+        A_o = None
+        if self.dP_fixed is not None:
+            A_o = fixed_orifice_area(d, qs / 2.0, self.dP_fixed)
+        loads = self.loads(d)
+        p = m.build_params(d, effects, sizing=s, A_o1=A_o, A_o2=A_o,
+                           tau_load=_model_tau_load(loads, self.tau_load))
+        ctx = LoadContext(design=d, q_branch=qs / 2.0)
+        l1, l2 = (ld.signals(ctx) for ld in loads)
+        signals = (Constant(qs), self.rotation(), l1.A_L, l2.A_L, l1.Pc_cmd, l2.Pc_cmd)
         return Prepared(
-            scenario=self, design=d, sizing=s, p=p, signals=signals, segs=segs, t_out=t_out,
-            u0=u0, step_time=ts,
+            scenario=self, design=d, sizing=s, p=p, signals=signals,
+            segs=segments(signals, self.t_end), t_out=self.output_times(),
+            u0=np.array([sg.right(0.0) for sg in signals]), step_time=self.step_time,
             phi_frac_desired=self.phi_frac if self.phi_frac_after is None
             else self.phi_frac_after,
-            cda_ratio=float(p[m.P_AO1] / p[m.P_AO2]), qs=float(qs))
+            cda_ratio=float(p[m.P_AO1] / p[m.P_AO2]), qs=float(qs), loads=loads)
+
+
+def _model_tau_load(loads: tuple[Load, ...], default: float) -> float:
+    """The model's one ``tau_load`` [s] for both loads (``default`` if neither has a lag);
+    refuses loads the backends cannot integrate (loads with states of their own)."""
+    for ld in loads:
+        if ld.state_names:
+            raise ParameterError(
+                f"load {type(ld).__name__} has states {', '.join(ld.state_names)}; the "
+                "simulation backends do not integrate load states yet")
+    lags = {ld.lag_time() for ld in loads} - {None}
+    if len(lags) > 1:
+        raise ParameterError(
+            f"the loads' lag times {', '.join(f'{t:g}' for t in sorted(lags))} s differ; "
+            "the model has one tau_load for both branches")
+    return lags.pop() if lags else default
 
 
 # ---------------------------------------------------------------------- the scenarios
@@ -274,21 +360,21 @@ def rig_test(dP_fixed: float = 427e3, dP_L: float = 1640e3, *, Qs: float = 4.99e
         Pilot-line resistance as a fraction of the groove resistance ``R_g`` [-]
         (assumed 0.2; it pulls the ratio toward 50:50, Sec. 5).
     design : ValveDesign, optional
-        Used only to turn ``pilot_fraction`` into a resistance (default: Table 3).
+        Deprecated, no effect.  It once froze the rig's volumes and pilot line from this
+        design into the scenario; they are now relative (``volume_factor``,
+        ``pilot_fraction``) and applied to whichever design the scenario is run with.
     """
-    positive("volume_factor", volume_factor)
-    in_range("pilot_fraction", pilot_fraction, 0.0, 10.0)
-    d = design or ValveDesign()
-    R_g = size_design(d).R_g
-    changes = (("V_s", d.V_s * volume_factor), ("V_a", d.V_a * volume_factor),
-               ("V_L", d.V_L * volume_factor), ("R_pilot", pilot_fraction * R_g))
+    if design is not None:
+        warnings.warn("rig_test(design=...) has no effect: the rig's volumes and pilot line "
+                      "follow the simulated design; drop the argument",
+                      DeprecationWarning, stacklevel=2)
     base = Scenario(
         name="rig",
         description=f"paper Sec. 5 test rig: Qs = {Qs:g} m^3/s, dP_fixed = {dP_fixed:g} Pa, "
                     f"branch-1 counterbalance load bypassed at 0.5 s (dP_L = {dP_L:g} Pa)",
         t_end=3.0, dt_out=2e-3, step_time=0.5, phi_frac=phi_frac, Qs=Qs, load="setting",
         PL1_after=None, P_L0=P_L0, dP_L=dP_L, dP_fixed=dP_fixed, tau_load=tau_load,
-        design_changes=changes)
+        volume_factor=volume_factor, pilot_fraction=pilot_fraction)
     return base.with_options(**options) if options else base
 
 

@@ -17,23 +17,31 @@ import numpy as np
 from numba.extending import register_jitable
 
 from flowdivider.errors import ParameterError
-from flowdivider.validate import finite, finite_array
+from flowdivider.validate import finite, finite_array, positive
 
 
 class Signal(ABC):
-    """A piecewise-linear signal ``u(t)`` with jumps at :meth:`jumps`."""
+    """A piecewise-linear signal ``u(t)`` with jumps at :meth:`jumps`.
 
-    def knots(self) -> np.ndarray:  # times where the slope may change
+    Values are in the SI unit of the model input the signal feeds; times in [s].
+    Between consecutive :meth:`knots` the signal is linear, so a table of its values
+    at the knots (:func:`segments`) reproduces it exactly.
+    """
+
+    def knots(self) -> np.ndarray:
+        """Times [s] where the slope may change (jumps included)."""
         return np.empty(0)
 
-    def jumps(self) -> np.ndarray:  # times of discontinuities
+    def jumps(self) -> np.ndarray:
+        """Times [s] of discontinuities."""
         return np.empty(0)
 
-    def left(self, t: float) -> float:  # limit from the left
+    def left(self, t: float) -> float:
+        """The limit from the left at ``t`` (equal to :meth:`right` except at a jump)."""
         return self.right(t)
 
     @abstractmethod
-    def right(self, t: float) -> float:  # value (limit from the right)
+    def right(self, t: float) -> float:
         """The value at ``t`` (the limit from the right at a jump)."""
 
     def __call__(self, t: float) -> float:
@@ -42,6 +50,8 @@ class Signal(ABC):
 
 @dataclass(frozen=True)
 class Constant(Signal):
+    """``value`` at all times."""
+
     value: float
 
     def __post_init__(self) -> None:
@@ -53,7 +63,7 @@ class Constant(Signal):
 
 @dataclass(frozen=True)
 class Step(Signal):
-    """``before`` until ``time``, then ``after``."""
+    """``before`` until ``time``, then ``after`` (the value at ``time`` is ``after``)."""
 
     time: float
     before: float
@@ -100,7 +110,8 @@ class Ramp(Signal):
 
 @dataclass(frozen=True)
 class Table(Signal):
-    """Linear interpolation in a table (held constant outside it)."""
+    """Linear interpolation in a table of times ``t`` [s] and values ``v`` (held
+    constant outside it); continuous, so it has knots but no jumps."""
 
     t: tuple[float, ...]
     v: tuple[float, ...]
@@ -120,38 +131,51 @@ class Table(Signal):
         return float(np.interp(t, self.t, self.v))
 
 
+#: fraction of ``step_period`` a stepper motor takes to complete one step
+STEP_MOVE_FRACTION = 0.1
+
+
 def stepper(t0: float, v0: float, v1: float, step_size: float, step_period: float,
             ) -> Table:
     """A stepper motor turning from ``v0`` to ``v1`` in steps (each completed quickly).
 
-    Each step of ``step_size`` takes 10 % of ``step_period`` (a fast but continuous
-    move, as a real motor's rotor does), then dwells.  Values in the unit of ``v0``.
+    Step ``i`` (``i = 0 .. n-1``, ``n = ceil(|v1 - v0| / step_size)``) starts at
+    ``t0 + i step_period`` and moves by ``step_size`` (the last one by what is left) in
+    ``STEP_MOVE_FRACTION`` of ``step_period`` (a fast but continuous move, as a real
+    motor's rotor makes), then dwells until the next step.  Values in the unit of ``v0``,
+    times [s].
     """
-    if step_size <= 0 or step_period <= 0:
-        raise ParameterError("stepper step_size and step_period must be > 0")
-    n = int(np.ceil(abs(v1 - v0) / step_size - 1e-12))
+    for name, val in (("t0", t0), ("v0", v0), ("v1", v1)):
+        finite(f"stepper {name}", val)
+    positive("stepper step_size", step_size)
+    positive("stepper step_period", step_period, "s")
+    span = abs(v1 - v0)
+    n = int(np.ceil(span / step_size - 1e-12))  # 1e-12: a whole number of steps stays whole
     sign = 1.0 if v1 >= v0 else -1.0
     ts, vs = [t0], [v0]
-    v = v0
     for i in range(n):
-        nv = v0 + sign * min((i + 1) * step_size, abs(v1 - v0))
-        ts += [t0 + i * step_period + 0.1 * step_period]
-        vs += [nv]
+        # the last step lands exactly on v1 (v0 + n step_size may miss it by a rounding)
+        reached = v1 if i == n - 1 else v0 + sign * min((i + 1) * step_size, span)
+        ts.append(t0 + i * step_period + STEP_MOVE_FRACTION * step_period)  # end of move
+        vs.append(reached)
         if i < n - 1:
-            ts += [t0 + (i + 1) * step_period]
-            vs += [nv]
-        v = nv
-    del v
+            ts.append(t0 + (i + 1) * step_period)  # end of dwell: next move starts
+            vs.append(reached)
     return Table(tuple(ts), tuple(vs))
 
 
 def as_signal(s: Signal | float) -> Signal:
+    """``s`` itself if it is a :class:`Signal`, else a :class:`Constant` of it."""
     return s if isinstance(s, Signal) else Constant(float(s))
 
 
 @dataclass(frozen=True)
 class Segment:
-    """One stretch of time with continuous inputs: a table ``U`` at times ``T``."""
+    """One stretch ``[t0, t1]`` [s] with continuous inputs: a table ``U`` at times ``T``.
+
+    ``U[0]`` holds the values just after ``t0`` (the right limits), ``U[-1]`` those just
+    before ``t1`` (the left limits), so no row of a segment straddles a jump.
+    """
 
     t0: float
     t1: float
@@ -160,7 +184,12 @@ class Segment:
 
 
 def segments(signals: Sequence[Signal], t_end: float, t_start: float = 0.0) -> list[Segment]:
-    """Cut ``[t_start, t_end]`` at every jump of any signal; tabulate the inputs of each piece."""
+    """Cut ``[t_start, t_end]`` at every jump of any signal; tabulate the inputs of each piece.
+
+    Each segment's table ``T`` holds its ends and every knot of any signal strictly
+    inside; ``U[:, j]`` is signal ``j`` there, so linear interpolation in the table
+    (:func:`interp_inputs`) reproduces every piecewise-linear signal exactly.
+    """
     jumps = sorted({float(j) for s in signals for j in s.jumps() if t_start < j < t_end})
     edges = [t_start, *jumps, t_end]
     knots = {float(k) for s in signals for k in s.knots()}
@@ -180,14 +209,49 @@ def segments(signals: Sequence[Signal], t_end: float, t_start: float = 0.0) -> l
 
 @register_jitable
 def interp_inputs(t: float, T: np.ndarray, U: np.ndarray, u: np.ndarray) -> None:
-    """Fill ``u`` with the inputs at ``t`` by linear interpolation in a segment table."""
+    """Fill ``u`` with the inputs at ``t`` by linear interpolation in a segment table.
+
+    The one input interpolator of both backends: the scipy reference calls it from
+    Python, the compiled integrator and the compiled output series inline it
+    (``register_jitable``), so both integrate bitwise the same inputs.
+
+    Parameters
+    ----------
+    t : float
+        Time [s].  Outside ``[T[0], T[-1]]`` the end values are held.
+    T : (K,) float array
+        Strictly increasing table times [s].
+    U : (K, n_inputs) float array
+        Inputs at the table times (SI).
+    u : (n_inputs,) float array
+        Output, ``U[k] + w (U[k+1] - U[k])`` with ``T[k] < t <= T[k+1]`` and
+        ``w = (t - T[k]) / (T[k+1] - T[k])``.
+
+    Notes
+    -----
+    Scalar loops (a bisection, then one row): numba compiles them in a fraction of the
+    time of array expressions, and in Python they cost about the same as numpy calls on
+    rows this short.  A NaN ``t`` gives NaN inputs.
+    """
     n = T.size
+    m = U.shape[1]
     if t <= T[0]:
-        u[:] = U[0]
+        for j in range(m):
+            u[j] = U[0, j]
         return
     if t >= T[n - 1]:
-        u[:] = U[n - 1]
+        for j in range(m):
+            u[j] = U[n - 1, j]
         return
-    k = min(max(int(np.searchsorted(T, t)) - 1, 0), n - 2)  # NaN t stays in range
+    lo = 0
+    hi = n
+    while lo < hi:  # bisect_left: the first index with T[i] >= t
+        mid = (lo + hi) // 2
+        if T[mid] < t:
+            lo = mid + 1
+        else:
+            hi = mid
+    k = max(lo - 1, 0)  # lo = 0 only for a NaN t
     w = (t - T[k]) / (T[k + 1] - T[k])
-    u[:] = U[k] + w * (U[k + 1] - U[k])
+    for j in range(m):
+        u[j] = U[k, j] + w * (U[k + 1, j] - U[k, j])

@@ -1,9 +1,14 @@
-"""The result of one simulation: time series of every state, flow, force and input."""
+"""Results of simulations: one run (:class:`SimulationResult`), many (:class:`BatchResult`).
+
+Also the vocabulary they share: :class:`RunStatus` (how a run of a batch ended) and
+:data:`STATS_KEYS` (the solver statistics every backend reports, :func:`run_stats`).
+"""
 
 from __future__ import annotations
 
 import csv
 from dataclasses import dataclass, field
+from enum import IntEnum
 from pathlib import Path
 from typing import Any
 
@@ -11,6 +16,59 @@ import numpy as np
 
 from flowdivider import model as m
 from flowdivider.design import ValveDesign
+
+#: keys of ``SimulationResult.stats``, the same on every backend (None where a backend
+#: cannot tell): accepted steps, rejected steps, right-hand-side evaluations (Jacobian
+#: columns included), Jacobian evaluations, LU factorisations, input segments
+#: integrated, and the wall-clock time of the integration [s]
+STATS_KEYS: tuple[str, ...] = ("n_steps", "n_rejected", "n_rhs", "n_jac", "n_lu",
+                               "n_segments", "wall_time")
+
+
+def run_stats(**values: float | int | None) -> dict:
+    """A ``stats`` dict with every key of :data:`STATS_KEYS` (None for those not given).
+
+    Raises
+    ------
+    KeyError
+        For a key that is not in :data:`STATS_KEYS` (a backend must not invent its own).
+    """
+    unknown = set(values) - set(STATS_KEYS)
+    if unknown:
+        raise KeyError(f"unknown solver statistics {sorted(unknown)}; the keys are "
+                       f"{', '.join(STATS_KEYS)}")
+    return {k: values.get(k) for k in STATS_KEYS}
+
+
+class RunStatus(IntEnum):
+    """How one run of a batch ended: ``OK`` or the stage that failed.
+
+    ``BatchResult.status`` holds these as integers (``status == RunStatus.OK`` works);
+    :attr:`message` says in words what the code means (``BatchResult.messages`` has the
+    particular error).
+    """
+
+    OK = 0
+    REFUSED = 1
+    NO_EQUILIBRIUM = 2
+    SOLVER_FAILED = 3
+    POSTPROCESS_FAILED = 4
+
+    @property
+    def message(self) -> str:
+        return _RUN_STATUS_MESSAGES[self]
+
+
+_RUN_STATUS_MESSAGES = {
+    RunStatus.OK: "ok",
+    RunStatus.REFUSED: "refused before integration: the design or scenario failed its "
+                       "checks (sizing, parameter ranges)",
+    RunStatus.NO_EQUILIBRIUM: "no initial equilibrium: the static solve at t = 0 failed",
+    RunStatus.SOLVER_FAILED: "the integration failed (step size, step limit or a "
+                             "non-finite state)",
+    RunStatus.POSTPROCESS_FAILED: "the run finished but its outputs or metrics could not "
+                                  "be computed",
+}
 
 
 @dataclass(frozen=True)
@@ -21,7 +79,27 @@ class SimulationResult:
     (``QL1, QL2, Q_o1, Q_v1, Q_sb1, ... F_flow, F_fric``) and input (``Qs, phi_frac,
     A_L1, A_L2, Pc1_cmd, Pc2_cmd``) is an attribute by name, SI units.  ``metrics`` is
     the dict of the paper's error metrics (Eqs. 7-14) and ``pressure_loss``; ``initial``
-    and ``final`` the settled values before the disturbance and at the end.
+    and ``final`` the settled values before the disturbance and at the end;
+    ``stable`` and ``oscillation`` the oscillation check of ``Q_L1 - Q_L2`` over the
+    second half of the record after the disturbance.
+
+    ``stats`` has the same keys on every backend (:data:`STATS_KEYS`; a value the
+    backend cannot tell is None):
+
+    ============== ================================ ========================
+    key            meaning                          ``fast`` / ``scipy``
+    ============== ================================ ========================
+    ``n_steps``    accepted steps                   yes / None
+    ``n_rejected`` rejected steps                   yes / None
+    ``n_rhs``      right-hand-side evaluations      yes (single runs) / yes
+    ``n_jac``      Jacobian evaluations             yes / yes
+    ``n_lu``       LU factorisations                None / yes
+    ``n_segments`` input segments integrated        yes / yes
+    ``wall_time``  wall-clock time of the solve [s] single runs / yes
+    ============== ================================ ========================
+
+    In a batch (``simulate_batch``) the fast backend runs designs concurrently, so
+    ``wall_time`` (and ``n_rhs``, which its batch kernel does not count) is None there.
     """
 
     t: np.ndarray
@@ -91,3 +169,35 @@ class SimulationResult:
         from flowdivider.plots.response import plot_response
 
         return plot_response(self, path)
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """Results of many designs through one scenario; failures recorded, not raised.
+
+    ``summaries[i]`` is design ``i``'s ``SimulationResult.summary()`` (metrics,
+    initial and final values, stability) or None when it failed; ``results[i]`` the
+    full :class:`SimulationResult` when the batch was run with ``keep_series=True``
+    (else None: a thousand full time series would need gigabytes); ``status[i]`` is
+    ``RunStatus.OK`` (0) for success, else the :class:`RunStatus` of the stage that
+    failed (see :attr:`codes`); ``messages[i]`` says what failed.
+    """
+
+    summaries: list
+    results: list
+    status: np.ndarray
+    messages: list[str]
+
+    @property
+    def ok(self) -> np.ndarray:
+        return self.status == RunStatus.OK
+
+    @property
+    def codes(self) -> list[RunStatus]:
+        """``status`` as :class:`RunStatus` members."""
+        return [RunStatus(int(s)) for s in self.status]
+
+    def metric(self, name: str) -> np.ndarray:
+        """One metric for every design (NaN where the design failed)."""
+        return np.array([s["metrics"][name] if s is not None else np.nan
+                         for s in self.summaries])

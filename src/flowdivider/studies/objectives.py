@@ -7,13 +7,20 @@ stability, a *demand* ("D" in Tables 1-2): it must hold, but more of it is worth
 Stability is judged by the linearisation's eigenvalues (least damping ratio, which must
 be positive) and by the oscillation detector on the simulated response.
 
-Goal attainment (Eq. 15): ``lambda_i = w_i (F_i - F_i*)/F_i*``; the paper minimises
+Goal attainment (Eq. 15) is :class:`flowdivider.optimize.goal.GoalSpec`, built by
+:func:`goal_spec` with the paper's form ``lambda_i = w_i (F_i - F_i*)/F_i*``
+(:meth:`GoalSpec.from_paper`, importance ``w_i`` from Table 2); the paper minimises
 ``max_i |lambda_i|`` (``form="absolute"``); MATLAB's ``fgoalattain`` minimises
 ``max_i lambda_i`` (``form="signed"``, beating a goal is not penalised).  The paper
 gives no goals or bounds: the defaults below are this project's, chosen so that the
-Table 3 design sits near, but not at, the goals.  A failed design (refused by
-``ValveDesign``, no equilibrium, solver failure) or an unstable one is a valid,
-penalised evaluation: ``cost = PENALTY + (violation)``.
+Table 3 design sits near, but not at, the goals.
+
+A failed design (refused by ``ValveDesign``, no equilibrium, solver failure) or an
+unstable one is infeasible: :class:`ValveObjective` raises
+:class:`flowdivider.optimize.evaluate.Infeasible`, and the evaluator gives it the one
+penalty of the optimisers, ``PENALTY + violation`` (:func:`violation`: 1 for a failed
+design, ``tanh(max Re(eig) / 1000 s^-1) / 2`` in ``[0, 0.5)`` for an unstable one), so
+Complex-RF never accepts it and the GA and NSGA-II rank it behind every feasible design.
 """
 
 from __future__ import annotations
@@ -25,8 +32,12 @@ import numpy as np
 
 from flowdivider.design import ValveDesign
 from flowdivider.errors import FlowDividerError, ParameterError
+from flowdivider.optimize.evaluate import PENALTY, Infeasible
+from flowdivider.optimize.goal import GoalSpec
 
 OBJECTIVE_NAMES = ("steady_state_error", "dynamic_error", "pressure_loss", "stability")
+#: the three objectives with goals (stability is a demand)
+GOAL_NAMES = OBJECTIVE_NAMES[:3]
 #: goals F_i* (project defaults; the paper gives none): %E_ss [%], |E_CUDY| [m^3],
 #: pressure loss [Pa]
 DEFAULT_GOALS = {"steady_state_error": 0.05, "dynamic_error": 5e-6, "pressure_loss": 5e6}
@@ -42,8 +53,9 @@ DEFAULT_BOUNDS = {
     "PoPt": (0.3, 0.95),
     "Fo": (0.15, 0.9),
 }
-#: cost of a failed evaluation (any real design scores far below it)
-PENALTY = 1e3
+#: scale of the instability measure: largest eigenvalue real part [1/s] at which the
+#: violation of an unstable design reaches tanh(1)/2
+UNSTABLE_SCALE = 1e3
 
 
 @dataclass(frozen=True)
@@ -60,7 +72,13 @@ class DesignEvaluation:
     message: str = ""
     metrics: dict = field(default_factory=dict)
 
+    @property
+    def feasible(self) -> bool:
+        """Evaluated and stable: the stability demand holds."""
+        return self.ok and self.stable
+
     def vector(self) -> np.ndarray:
+        """The three goal objectives ``(%E_ss [%], |E_CUDY| [m^3], pressure loss [Pa])``."""
         return np.array([self.steady_state_error, self.dynamic_error, self.pressure_loss])
 
 
@@ -87,32 +105,55 @@ def evaluate_design(design: ValveDesign, scenario=None, backend: str = "fast"
         metrics=m)
 
 
+def goal_spec(goals: dict | None = None, weights: dict | None = None,
+              form: str = "absolute") -> GoalSpec:
+    """Eq. 15 over :data:`GOAL_NAMES`: ``lambda_i = w_i (F_i - F_i*)/F_i*``.
+
+    ``goals`` and ``weights`` (name -> value) override :data:`DEFAULT_GOALS` and
+    :data:`DEFAULT_WEIGHTS`; an unknown name, a zero goal or a weight ``<= 0`` is a
+    :class:`ParameterError`.
+    """
+    goals = {**DEFAULT_GOALS, **(goals or {})}
+    weights = {**DEFAULT_WEIGHTS, **(weights or {})}
+    for k in list(goals) + list(weights):
+        if k not in GOAL_NAMES:
+            raise ParameterError(f"unknown objective {k!r}; known: {', '.join(GOAL_NAMES)}")
+    return GoalSpec.from_paper(GOAL_NAMES, [goals[n] for n in GOAL_NAMES],
+                               [weights[n] for n in GOAL_NAMES], form)
+
+
+def violation(ev: DesignEvaluation) -> float | None:
+    """How far ``ev`` is from feasible [-]: None if feasible, 1 if it failed, else
+    ``tanh(max(0, max Re(eig)) / UNSTABLE_SCALE) / 2`` in ``[0, 0.5)``."""
+    if not ev.ok:
+        return 1.0
+    if ev.stable:
+        return None
+    growth = ev.max_real if math.isfinite(ev.max_real) else 0.0
+    return 0.5 * math.tanh(max(0.0, growth) / UNSTABLE_SCALE)
+
+
 def goal_lambdas(ev: DesignEvaluation, goals: dict | None = None,
                  weights: dict | None = None) -> np.ndarray:
-    """``lambda_i = w_i (F_i - F_i*)/F_i*`` (paper Eq. 15) for the three goal objectives."""
-    goals = goals or DEFAULT_GOALS
-    weights = weights or DEFAULT_WEIGHTS
-    names = OBJECTIVE_NAMES[:3]
-    F = ev.vector()
-    return np.array([weights[n] * (F[i] - goals[n]) / goals[n] for i, n in enumerate(names)])
+    """``lambda_i = w_i (F_i - F_i*)/F_i*`` (paper Eq. 15) for the three goal objectives.
+
+    NaN for a design that could not be evaluated.
+    """
+    if not ev.ok:
+        return np.full(len(GOAL_NAMES), math.nan)
+    return goal_spec(goals, weights).lambdas(ev.vector())
 
 
 def goal_cost(ev: DesignEvaluation, goals: dict | None = None, weights: dict | None = None,
               form: str = "absolute") -> float:
     """Eq. 15 aggregate: ``max |lambda|`` (paper) or ``max lambda`` (fgoalattain).
 
-    The stability demand is a penalty: an unstable or failed design costs ``PENALTY``
-    plus its violation (the largest eigenvalue real part, scaled), so that the
-    optimisers are pushed back toward stable designs without ever crashing.
+    An unstable or failed design costs what the optimisers give it,
+    ``PENALTY + violation(ev)``.
     """
-    if form not in ("absolute", "signed"):
-        raise ParameterError(f"form = {form!r} is not one of 'absolute', 'signed'")
-    if not ev.ok:
-        return 2.0 * PENALTY
-    if not ev.stable:
-        return PENALTY + max(0.0, math.tanh(ev.max_real / 1e3)) * PENALTY / 2
-    lam = goal_lambdas(ev, goals, weights)
-    return float(np.max(np.abs(lam)) if form == "absolute" else np.max(lam))
+    spec = goal_spec(goals, weights, form)
+    v = violation(ev)
+    return PENALTY + v if v is not None else spec(ev.vector())
 
 
 @dataclass(frozen=True)
@@ -120,8 +161,11 @@ class ValveObjective:
     """A picklable ``x -> cost`` for the optimisers: ``x`` holds ``names`` in SI.
 
     ``base`` supplies every other parameter (default: the Table 3 design with its
-    fixed and assumed values); ``vector=True`` returns the three goal objectives
-    (for NSGA-II) instead of the scalar goal-attainment cost.
+    fixed and assumed values); the cost is :attr:`spec` (Eq. 15, built from
+    ``goals``, ``weights`` and ``form``) of the three goal objectives; ``vector=True``
+    returns them over their goals instead (for NSGA-II).  At an infeasible point
+    (failed or unstable design) a call raises
+    :class:`~flowdivider.optimize.evaluate.Infeasible` with :func:`violation`.
     """
 
     names: tuple[str, ...] = tuple(DEFAULT_BOUNDS)
@@ -132,12 +176,20 @@ class ValveObjective:
     weights: tuple[tuple[str, float], ...] = tuple(DEFAULT_WEIGHTS.items())
     form: str = "absolute"
     vector: bool = False
+    spec: GoalSpec = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "names", tuple(self.names))
+        object.__setattr__(self, "spec", goal_spec(dict(self.goals), dict(self.weights),
+                                                   self.form))
 
     def design(self, x: np.ndarray) -> ValveDesign:
+        """``base`` with ``names`` set to ``x`` [SI]."""
         return self.base.with_values(**{n: float(v) for n, v in zip(self.names, x,
                                                                       strict=True)})
 
     def evaluate(self, x: np.ndarray) -> DesignEvaluation:
+        """The design at ``x`` simulated and linearised (``ok`` False when it fails)."""
         from flowdivider.scenarios.scenario import get_scenario
 
         try:
@@ -146,10 +198,22 @@ class ValveObjective:
             return DesignEvaluation(ok=False, message=str(exc))
         return evaluate_design(d, get_scenario(self.scenario_name), self.backend)
 
+    def cost(self, ev: DesignEvaluation) -> float:
+        """The scalar cost of an evaluation (``PENALTY + violation`` if infeasible)."""
+        v = violation(ev)
+        return PENALTY + v if v is not None else self.spec(ev.vector())
+
     def __call__(self, x: np.ndarray):
         ev = self.evaluate(np.asarray(x, dtype=float))
+        v = violation(ev)
+        if v is not None:
+            raise Infeasible(ev.message or "infeasible design", violation=v)
         if self.vector:
-            if not (ev.ok and ev.stable):
-                return np.full(3, PENALTY)
-            return ev.vector() / np.array([g for _, g in self.goals])
-        return goal_cost(ev, dict(self.goals), dict(self.weights), self.form)
+            return ev.vector() / np.asarray(self.spec.goals)
+        return self.spec(ev.vector())
+
+    def describe(self) -> str:
+        """Stable text for run configurations (a resume with other goals is refused)."""
+        return (f"names={list(self.names)}, scenario={self.scenario_name!r}, "
+                f"backend={self.backend!r}, spec={self.spec.to_dict()}, vector={self.vector}, "
+                f"base={self.base!r}")

@@ -3,11 +3,18 @@
 Ties the design objectives (:mod:`flowdivider.studies.objectives`) to the optimisers
 (:mod:`flowdivider.optimize`): Complex-RF, the GA, or both side by side on one shared
 evaluation cache as the paper did, and optionally an NSGA-II Pareto front of the same
-three goal objectives with the goal-attainment optimum marked on it.
+three goal objectives with the goal-attainment optimum marked on it.  Failed and
+unstable designs are infeasible (:class:`~flowdivider.optimize.evaluate.Infeasible`),
+penalised alike by every algorithm.
+
+With ``out``, the run directory holds the optimisers' ``config.json``,
+``evaluations.jsonl`` and ``result.json`` (and ``pareto/`` for NSGA-II), and
+``valve_optimization.json``, :meth:`ValveOptimization.to_dict`.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -16,21 +23,47 @@ import numpy as np
 
 from flowdivider.design import ValveDesign
 from flowdivider.errors import ParameterError
+from flowdivider.files import write_json
 from flowdivider.studies.objectives import (
     DEFAULT_BOUNDS,
     DEFAULT_GOALS,
     DEFAULT_WEIGHTS,
-    OBJECTIVE_NAMES,
+    GOAL_NAMES,
     ValveObjective,
-    goal_lambdas,
 )
 
 ALGORITHMS = ("complex", "ga", "both")
+RESULT_NAME = "valve_optimization.json"
 
 
 @dataclass(frozen=True)
 class ValveOptimization:
-    """Outcome of :func:`optimize_valve` (interface keys in :meth:`to_dict`)."""
+    """Outcome of :func:`optimize_valve` (interface keys in :meth:`to_dict`).
+
+    Attributes
+    ----------
+    names : tuple of str
+        The optimised parameters.
+    best, start : dict
+        Parameter name -> value [SI] of the best design and of ``base``.
+    objectives : dict
+        The best design's ``steady_state_error`` [%], ``dynamic_error`` [m^3],
+        ``pressure_loss`` [Pa] and ``stability`` (least damping ratio) [-].
+    lambdas : dict
+        Eq. 15's ``lambda_i`` [-] of the best design.
+    max_abs_lambda, start_max_abs_lambda : float
+        ``max_i |lambda_i|`` of the best design and the start's cost (the penalty
+        if the start is infeasible).
+    evaluations : int
+        Values consumed by the goal-attainment runs.
+    runs : dict
+        Algorithm name -> :class:`~flowdivider.optimize.OptimizeResult`.
+    pareto : ParetoResult or None
+    config : dict
+    feasible : bool
+        False when no evaluated design was feasible (then ``objectives`` and
+        ``lambdas`` are NaN, ``null`` in JSON).
+    """
 
     names: tuple[str, ...]
     best: dict[str, float]
@@ -43,11 +76,15 @@ class ValveOptimization:
     runs: dict[str, Any]          # algorithm -> OptimizeResult
     pareto: Any = None            # ParetoResult or None
     config: dict = field(default_factory=dict)
+    feasible: bool = True
 
     def to_dict(self) -> dict[str, Any]:
+        """JSON-ready: ``best``, ``objectives``, ``lambda``, ``max_abs_lambda``,
+        ``evaluations`` (the interface keys), and ``start``, ``runs``, ``config``, ..."""
         d: dict[str, Any] = {
             "best": self.best, "objectives": self.objectives, "lambda": self.lambdas,
             "max_abs_lambda": self.max_abs_lambda, "evaluations": self.evaluations,
+            "feasible": self.feasible,
             "start": self.start, "start_max_abs_lambda": self.start_max_abs_lambda,
             "runs": {k: v.to_dict() for k, v in self.runs.items()}, "config": self.config,
         }
@@ -58,7 +95,11 @@ class ValveOptimization:
 
 
 def parse_bounds(items: list[str] | None, names: tuple[str, ...]) -> dict[str, tuple]:
-    """``NAME=LO:HI`` strings over the defaults; unknown names or LO >= HI refused."""
+    """``NAME=LO:HI`` strings [SI] over :data:`DEFAULT_BOUNDS`, for every name in ``names``.
+
+    Unknown names, malformed items, non-finite numbers, ``LO >= HI`` and names
+    without bounds are a :class:`ParameterError` naming the item.
+    """
     bounds = {n: DEFAULT_BOUNDS[n] for n in names if n in DEFAULT_BOUNDS}
     known = ValveDesign.names()
     for item in items or []:
@@ -89,63 +130,95 @@ def optimize_valve(*, algorithm: str = "both", names: tuple[str, ...] = tuple(DE
                    workers: int | None = None, scheduler: str | None = None,
                    out: str | Path | None = None, resume: bool = False,
                    progress: bool = False, pareto_budget: int = 0) -> ValveOptimization:
-    """Minimise Eq. 15's ``max |lambda|`` over ``names`` within ``bounds``."""
-    from flowdivider.optimize import minimize, minimize_both
-    from flowdivider.optimize.nsga import pareto_front
+    """Minimise Eq. 15's ``max |lambda|`` over ``names`` within ``bounds``.
 
+    Parameters
+    ----------
+    algorithm : {"complex", "ga", "both"}
+        Complex-RF, the GA, or both side by side on one cache (the paper's way).
+    names : tuple of str
+        Design parameters to optimise; ``bounds`` (name -> ``(low, high)`` [SI])
+        defaults to :data:`~flowdivider.studies.objectives.DEFAULT_BOUNDS`.
+    goals, weights : dict, optional
+        Override the default goals ``F_i*`` and importance weights ``w_i``.
+    form : {"absolute", "signed"}
+        Eq. 15's ``max |lambda|`` or fgoalattain's ``max lambda``.
+    base : ValveDesign, optional
+        Every other parameter, and the start design (default Table 3).
+    scenario, backend : str
+        The test run for each design and the integrator.
+    budget, seed, workers, scheduler, out, resume, progress
+        As for :func:`flowdivider.optimize.minimize` (``budget`` per algorithm).
+    pareto_budget : int
+        If ``> 0``, also an NSGA-II front of the three goal objectives.
+    """
     if algorithm not in ALGORITHMS:
         raise ParameterError(f"algorithm = {algorithm!r} is not one of {', '.join(ALGORITHMS)}")
     base = base or ValveDesign()
     unknown = [n for n in names if n not in ValveDesign.names()]
     if unknown:
         raise ParameterError(f"unknown parameter name(s) {', '.join(unknown)}")
+    names = tuple(names)
     bounds = bounds or {n: DEFAULT_BOUNDS[n] for n in names}
     goals = {**DEFAULT_GOALS, **(goals or {})}
     weights = {**DEFAULT_WEIGHTS, **(weights or {})}
-    for k in list(goals) + list(weights):
-        if k not in OBJECTIVE_NAMES[:3]:
-            raise ParameterError(f"unknown objective {k!r}; known: "
-                                 f"{', '.join(OBJECTIVE_NAMES[:3])}")
     for k, g in goals.items():
         if not (np.isfinite(g) and g > 0):
             raise ParameterError(f"goal {k} = {g!r} must be a finite number > 0")
     b = [bounds[n] for n in names]
-    obj = ValveObjective(names=tuple(names), base=base, scenario_name=scenario, backend=backend,
+    obj = ValveObjective(names=names, base=base, scenario_name=scenario, backend=backend,
                          goals=tuple(goals.items()), weights=tuple(weights.items()), form=form)
     outp = Path(out) if out else None
-    runs: dict[str, Any] = {}
-    if algorithm == "both":
-        both = minimize_both(obj, b, budget=budget, seed=seed, workers=workers,
-                             scheduler=scheduler, out=outp, resume=resume, progress=progress)
-        runs = {"complex": both.complex, "ga": both.ga}
-        x_best = both.x
-    else:
-        r = minimize(obj, b, algorithm=algorithm, budget=budget, seed=seed, workers=workers,
-                     scheduler=scheduler, out=outp, resume=resume, progress=progress)
-        runs = {algorithm: r}
-        x_best = r.x
+    run = dict(budget=budget, seed=seed, workers=workers, scheduler=scheduler, resume=resume,
+               progress=progress)
+    runs = _run_goal_attainment(obj, b, algorithm, outp, run)
     pareto = None
     if pareto_budget > 0:
-        vec = ValveObjective(names=tuple(names), base=base, scenario_name=scenario,
-                             backend=backend, goals=tuple(goals.items()),
-                             weights=tuple(weights.items()), vector=True)
-        pareto = pareto_front(vec, b, 3, budget=pareto_budget, seed=seed, workers=workers,
-                              scheduler=scheduler, out=(outp / "pareto") if outp else None,
-                              resume=resume, progress=progress)
-    ev = obj.evaluate(np.asarray(x_best))
-    lam = goal_lambdas(ev, goals, weights)
-    x0 = np.array([getattr(base, n) for n in names])
-    start_cost = obj(x0)
+        from flowdivider.optimize.nsga import pareto_front
+
+        vec = ValveObjective(names=names, base=base, scenario_name=scenario, backend=backend,
+                             goals=tuple(goals.items()), weights=tuple(weights.items()),
+                             vector=True)
+        pareto = pareto_front(vec, b, 3, out=(outp / "pareto") if outp else None,
+                              **{**run, "budget": pareto_budget})
+    config = {"algorithm": algorithm, "budget": budget, "seed": seed, "goals": goals,
+              "weights": weights, "form": form, "bounds": bounds, "scenario": scenario,
+              "backend": backend}
+    result = _summarise(obj, runs, pareto, config)
+    if outp is not None:
+        write_json(outp / RESULT_NAME, result.to_dict())
+    return result
+
+
+def _run_goal_attainment(obj: ValveObjective, bounds: list, algorithm: str,
+                         out: Path | None, run: dict) -> dict[str, Any]:
+    """The goal-attainment runs: algorithm name -> OptimizeResult."""
+    from flowdivider.optimize import minimize, minimize_both
+
+    if algorithm == "both":
+        both = minimize_both(obj, bounds, out=out, **run)
+        return {"complex": both.complex, "ga": both.ga}
+    return {algorithm: minimize(obj, bounds, algorithm=algorithm, out=out, **run)}
+
+
+def _summarise(obj: ValveObjective, runs: dict[str, Any], pareto: Any,
+               config: dict) -> ValveOptimization:
+    """Re-evaluate the best design and the start; the result record."""
+    names = obj.names
+    best_run = min(runs.values(), key=lambda r: r.fun)  # "complex" first on a tie
+    x_best = np.asarray(best_run.x)
+    ev = obj.evaluate(x_best)
+    feasible = ev.feasible
+    lam = obj.spec.lambdas(ev.vector()) if ev.ok else np.full(len(GOAL_NAMES), math.nan)
+    x0 = np.array([getattr(obj.base, n) for n in names], dtype=float)
     return ValveOptimization(
-        names=tuple(names), best=dict(zip(names, map(float, x_best), strict=True)),
+        names=names, best=dict(zip(names, map(float, x_best), strict=True)),
         objectives={"steady_state_error": ev.steady_state_error,
                     "dynamic_error": ev.dynamic_error, "pressure_loss": ev.pressure_loss,
                     "stability": ev.stability},
-        lambdas=dict(zip(OBJECTIVE_NAMES[:3], map(float, lam), strict=True)),
+        lambdas=dict(zip(GOAL_NAMES, map(float, lam), strict=True)),
         max_abs_lambda=float(np.max(np.abs(lam))),
         evaluations=int(sum(r.evaluations for r in runs.values())),
         start=dict(zip(names, map(float, x0), strict=True)),
-        start_max_abs_lambda=float(start_cost), runs=runs, pareto=pareto,
-        config={"algorithm": algorithm, "budget": budget, "seed": seed, "goals": goals,
-                "weights": weights, "form": form, "bounds": bounds, "scenario": scenario,
-                "backend": backend})
+        start_max_abs_lambda=float(obj.cost(obj.evaluate(x0))), runs=runs, pareto=pareto,
+        config=config, feasible=feasible)

@@ -1,0 +1,99 @@
+"""numba on-disk cache guards for the compiled core.
+
+numba caches a compiled function keyed on the file that *defines* it (its path and
+modification stamp) and on its closure variables; it does not notice edits to the
+functions it calls.  A kernel of the core inlines code from several files (the model,
+the physics, the residual in ``steady.py``, the interpolator in ``scenarios/signals.py``,
+the Rodas4 pieces), so every kernel is made by a factory that closes over a *stamp* of
+those files (:func:`source_key`) and references it (:func:`stamp`): numba hashes the
+closure variables into the cache key, so editing any of the files recompiles instead of
+silently reusing stale machine code.
+
+A second problem with factory-made kernels: numba names a compiled function by its
+qualified name plus a per-process counter, so two closures of one factory cached by
+different processes can get the same symbol, and a process that loads both links one
+kernel to the other's code.  :func:`tagged` renames each function with a :func:`tag`
+that depends on what the factory specialises it to.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Callable, Iterable
+from pathlib import Path
+
+from numba.extending import register_jitable
+
+__all__ = ["combine_keys", "core_sources", "model_sources", "source_key", "stamp", "tag",
+           "tagged", "valve_sources"]
+
+_PKG = Path(__file__).resolve().parent.parent
+
+
+def source_key(paths: Iterable[str | Path]) -> float:
+    """A stamp of source files: 48 bits of their SHA-256, as an exact float [-].
+
+    A file that cannot be read contributes its name instead (so a missing file still
+    gives a stable, different key).
+    """
+    h = hashlib.sha256()
+    for f in paths:
+        try:
+            h.update(Path(f).read_bytes())
+        except OSError:
+            h.update(str(f).encode())
+    return float(int.from_bytes(h.digest()[:6], "little"))
+
+
+def combine_keys(*keys: float) -> float:
+    """One stamp from several (order matters), in the form of :func:`source_key`."""
+    h = hashlib.sha256(repr(tuple(float(k) for k in keys)).encode())
+    return float(int.from_bytes(h.digest()[:6], "little"))
+
+
+def model_sources() -> list[Path]:
+    """The files whose code the valve kernels inline besides the integrator's own:
+    ``model.py``, ``physics/*.py`` and ``steady.py`` (the ideal guess and the one
+    equilibrium residual)."""
+    return [_PKG / "model.py", *sorted((_PKG / "physics").glob("*.py")), _PKG / "steady.py"]
+
+
+def core_sources() -> list[Path]:
+    """The files of the generic compiled core that every kernel inlines: this module,
+    the linear algebra, the Rodas4 pieces and integrator and the one input interpolator
+    (``scenarios/signals.py``)."""
+    sim = _PKG / "simulation"
+    return [sim / "_jit.py", sim / "_linalg.py", sim / "_rodas4_steps.py", sim / "rodas4.py",
+            _PKG / "scenarios" / "signals.py"]
+
+
+def valve_sources() -> list[Path]:
+    """Every file a valve kernel (integrator, Newton, outputs) may inline: the model
+    sources, the core sources and the valve binding modules (``fast.py``,
+    ``_newton.py``, ``_outputs.py``).  One list for all of them: an edit to any
+    recompiles every valve kernel, the safe side of the trade."""
+    sim = _PKG / "simulation"
+    return [*model_sources(), *core_sources(), sim / "fast.py", sim / "_newton.py",
+            sim / "_outputs.py"]
+
+
+def tag(*parts) -> str:
+    """A short, stable name suffix (12 hex digits) for the functions a factory compiles."""
+    return hashlib.sha256(repr(parts).encode()).hexdigest()[:12]
+
+
+def tagged(suffix: str, decorator: Callable) -> Callable:
+    """Rename a factory-made function with ``suffix``, then apply the numba ``decorator``
+    (see the module docstring for why)."""
+    def wrap(fn):
+        fn.__name__ = f"{fn.__name__}_{suffix}"
+        fn.__qualname__ = f"{fn.__qualname__}_{suffix}"
+        return decorator(fn)
+    return wrap
+
+
+@register_jitable
+def stamp(key):
+    """No-op that returns ``key``.  Calling it from a kernel makes ``key`` a closure
+    variable of that kernel, which numba hashes into the cache key."""
+    return key

@@ -1,0 +1,245 @@
+"""Many runs: :func:`simulate_batch`, a population, sample or sweep of designs.
+
+Each design goes through the stages of :class:`~flowdivider.simulation.result.RunStatus`
+(prepare, initial equilibrium, integration, post-processing); a design that fails a
+stage is recorded with that status and its message, and the rest of the batch goes on.
+The summaries come from :func:`~flowdivider.simulation.postprocess.summaries`, the code
+that also summarises a single ``simulate``, over whole chunks of designs at once.
+
+With ``backend="fast"`` the chunks run through a pipeline: while the compiled core
+integrates chunk ``k`` on its threads (it releases the GIL), the main thread
+post-processes chunk ``k-1`` and prepares ``k+1``.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Iterator, Sequence
+from concurrent.futures import Future, ThreadPoolExecutor
+from contextlib import contextmanager
+from dataclasses import dataclass
+
+import numpy as np
+
+from flowdivider import model as m
+from flowdivider.design import ValveDesign
+from flowdivider.errors import ParameterError, SolverError
+from flowdivider.scenarios.scenario import Prepared, Scenario, standard_test
+from flowdivider.simulation.postprocess import load_flows, series, summaries, to_result
+from flowdivider.simulation.reference import ATOL, RTOL
+from flowdivider.simulation.result import BatchResult, RunStatus, run_stats
+from flowdivider.simulation.run import check_backend, initial_state, integrate
+from flowdivider.steady import static_equilibrium
+
+
+@dataclass(frozen=True)
+class _Options:
+    backend: str
+    effects: m.Effects | None
+    rtol: float
+    atol: np.ndarray
+    metrics: bool
+    parallel: bool
+    keep_series: bool
+
+
+class _Collector:
+    """The batch's results as they arrive, by design index."""
+
+    def __init__(self, n: int, opt: _Options) -> None:
+        self.opt = opt
+        self.summaries: list = [None] * n
+        self.results: list = [None] * n
+        self.status = np.zeros(n, dtype=np.int64)
+        self.messages = [""] * n
+
+    def fail(self, i: int, code: RunStatus, message: str) -> None:
+        self.status[i], self.messages[i] = int(code), message
+
+    def prepare(self, scenario: Scenario, designs: Sequence[ValveDesign], idx: range
+                ) -> dict[int, Prepared]:
+        """The scenario made concrete for the designs ``idx``; refusals recorded."""
+        preps: dict[int, Prepared] = {}
+        for i in idx:
+            try:
+                preps[i] = scenario.prepare(designs[i], self.opt.effects)
+            except (ParameterError, SolverError) as exc:
+                self.fail(i, RunStatus.REFUSED, str(exc))
+        return preps
+
+    def store(self, idx: list[int], preps: list[Prepared], Y: np.ndarray,
+              UO: list[tuple[np.ndarray, np.ndarray]], stats: list[dict]) -> None:
+        """Summarise finished runs (one call for all; one per run only if that fails)."""
+        UU = np.stack([u for u, _ in UO])
+        OUT = np.stack([o for _, o in UO])
+        opt = self.opt
+        try:
+            rows = summaries(preps, Y, OUT, UU, opt.backend, stats, opt.metrics)
+        except (ParameterError, SolverError):  # find the run(s) at fault
+            rows = []
+            for r in range(len(idx)):
+                try:
+                    rows += summaries(preps[r:r + 1], Y[r:r + 1], OUT[r:r + 1],
+                                      UU[r:r + 1], opt.backend, stats[r:r + 1], opt.metrics)
+                except (ParameterError, SolverError) as exc:
+                    self.fail(idx[r], RunStatus.POSTPROCESS_FAILED, str(exc))
+                    rows.append(None)
+        for r, (i, s) in enumerate(zip(idx, rows, strict=True)):
+            if s is None:
+                continue
+            self.summaries[i] = s
+            if opt.keep_series:
+                self.results[i] = to_result(preps[r], Y[r], OUT[r], UU[r], s, opt.effects)
+
+    def result(self) -> BatchResult:
+        return BatchResult(self.summaries, self.results, self.status, self.messages)
+
+
+def simulate_batch(designs: Sequence[ValveDesign], scenario: Scenario | None = None,
+                   backend: str = "fast", *, effects: m.Effects | None = None,
+                   rtol: float = RTOL, atol: np.ndarray | None = None,
+                   metrics: bool = True, parallel: bool = True, keep_series: bool = False,
+                   chunk: int = 100) -> BatchResult:
+    """A population, Monte Carlo sample or sweep of designs through one scenario.
+
+    With ``backend="fast"`` the designs are integrated by the compiled core on a pool
+    of threads (one per core; the kernel releases the GIL), each design with its own
+    adaptive steps, ``chunk`` designs at a time so that memory stays bounded;
+    ``backend="scipy"`` runs the reference one after another.  A design that fails
+    (refused by sizing, no equilibrium, solver failure) is reported in
+    ``status``/``messages`` (:class:`~flowdivider.simulation.result.RunStatus`) and the
+    rest of the batch completes.  Each summary is what ``simulate(design, scenario,
+    backend).summary()`` gives (the same post-processing code).
+
+    Parameters
+    ----------
+    designs : sequence of ValveDesign
+    scenario : Scenario, optional
+        Default: the standard test.
+    backend, effects, rtol, atol, metrics
+        As :func:`~flowdivider.simulation.run.simulate`.
+    parallel : bool
+        Spread the fast backend's integrations over the cores.
+    keep_series : bool
+        Keep every design's full :class:`SimulationResult` in ``results``.
+    chunk : int
+        Designs per chunk (> 0).
+
+    Returns
+    -------
+    BatchResult
+    """
+    check_backend(backend)
+    if not isinstance(chunk, int | np.integer) or chunk < 1:
+        raise ParameterError(f"chunk = {chunk!r} must be a whole number >= 1")
+    scenario = scenario or standard_test()
+    opt = _Options(backend, effects, rtol, ATOL if atol is None else np.asarray(atol, float),
+                   metrics, parallel, keep_series)
+    acc = _Collector(len(designs), opt)
+    chunks = [range(c0, min(len(designs), c0 + chunk)) for c0 in range(0, len(designs), chunk)]
+    if backend == "scipy":
+        for idx in chunks:
+            for i, prep in acc.prepare(scenario, designs, idx).items():
+                _run_reference(acc, i, prep)
+    else:
+        with _short_switch_interval(), ThreadPoolExecutor(max_workers=1) as bg:
+            pending = None
+            for idx in chunks:
+                job = _fast_launch(acc, acc.prepare(scenario, designs, idx), bg)
+                _fast_collect(acc, pending)
+                pending = job
+            _fast_collect(acc, pending)
+    return acc.result()
+
+
+def _run_reference(acc: _Collector, i: int, prep: Prepared) -> None:
+    """One design on the reference backend, through the stages, into ``acc``."""
+    try:
+        y0 = initial_state(prep, compiled=False)
+    except SolverError as exc:
+        acc.fail(i, RunStatus.NO_EQUILIBRIUM, str(exc))
+        return
+    try:
+        Y, stats = integrate(prep, y0, "scipy", acc.opt.rtol, acc.opt.atol)
+    except (ParameterError, SolverError) as exc:
+        acc.fail(i, RunStatus.SOLVER_FAILED, str(exc))
+        return
+    acc.store([i], [prep], Y[None], [series(prep, Y)], [stats])
+
+
+@contextmanager
+def _short_switch_interval() -> Iterator[None]:
+    """The kernel threads need the GIL for a moment between designs; with Python's
+    5 ms default switch interval the busy main thread would stall them that long."""
+    old = sys.getswitchinterval()
+    sys.setswitchinterval(2e-4)
+    try:
+        yield
+    finally:
+        sys.setswitchinterval(old)
+
+
+@dataclass
+class _Job:
+    """A chunk whose integration runs in the background."""
+
+    idx: list[int]
+    preps: list[Prepared]
+    future: Future
+
+
+def _fast_launch(acc: _Collector, preps: dict[int, Prepared], executor) -> _Job | None:
+    """Initial equilibria of a chunk (compiled Newton, scipy fallback), then its
+    integration and outputs submitted to ``executor``."""
+    from flowdivider.simulation._outputs import guesses_nb
+    from flowdivider.simulation.fast import equilibrium_fast_batch, run_fast_batch
+
+    if not preps:
+        return None
+    idx = list(preps)
+    P = np.array([preps[i].p for i in idx])
+    U0 = np.array([preps[i].u0 for i in idx])
+    Y0, ok = equilibrium_fast_batch(guesses_nb(P, U0), P, U0)
+    run = []
+    for k, i in enumerate(idx):
+        if not ok[k]:  # fall back to the robust (scipy) static solve
+            try:
+                Y0[k] = static_equilibrium(preps[i].p, preps[i].u0)
+            except SolverError as exc:
+                acc.fail(i, RunStatus.NO_EQUILIBRIUM, str(exc))
+                continue
+        run.append(k)
+    if not run:
+        return None
+    runs = [preps[idx[k]] for k in run]
+    outputs = series if acc.opt.keep_series else load_flows  # summaries read QL1, QL2 only
+    opt = acc.opt
+
+    def work():
+        b = run_fast_batch(Y0[run], P[run], [p.segs for p in runs], runs[0].t_out, opt.rtol,
+                           opt.atol, parallel=opt.parallel)
+        return b, [outputs(p, b.Y[j]) if b.status[j] == 0 else None
+                   for j, p in enumerate(runs)]
+
+    return _Job([idx[k] for k in run], runs, executor.submit(work))
+
+
+def _fast_collect(acc: _Collector, job: _Job | None) -> None:
+    """Record a chunk's failures and store the summaries of its finished runs."""
+    if job is None:
+        return
+    b, uo = job.future.result()
+    good = []
+    for j, i in enumerate(job.idx):
+        if b.status[j] != 0:
+            acc.fail(i, RunStatus.SOLVER_FAILED, b.messages[j])
+        else:
+            good.append(j)
+    if not good:
+        return
+    stats = [run_stats(n_steps=int(b.n_steps[j]), n_rejected=int(b.n_rejected[j]),
+                       n_jac=int(b.n_jac[j]), n_segments=len(job.preps[j].segs))
+             for j in good]
+    Y = b.Y if len(good) == len(job.idx) else b.Y[good]
+    acc.store([job.idx[j] for j in good], [job.preps[j] for j in good], Y,
+              [uo[j] for j in good], stats)

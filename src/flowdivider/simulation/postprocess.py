@@ -1,0 +1,195 @@
+"""From state histories to results: one post-processing path for one run or many.
+
+:func:`summaries` turns the state histories of runs on one output grid (rows of
+``(n_runs, n_t, ...)`` arrays) into their summaries: settled values before the
+disturbance and at the end, the paper's metrics (by the vectorised
+:func:`~flowdivider.analysis.metrics.step_metrics_batch`) and the oscillation check.
+:func:`finish` (one run, used by ``simulate``) is that with one row, and
+``simulate_batch`` calls it on whole chunks; both therefore give the same numbers.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import fields
+
+import numpy as np
+
+from flowdivider import model as m
+from flowdivider.scenarios.scenario import Prepared
+from flowdivider.simulation.result import SimulationResult
+
+#: smallest oscillation of Q_L1 - Q_L2 that counts, as a fraction of Q_s [-]: 0.1 %, a
+#: fifth of the settling band (+-0.5 %) and about a good flow meter's resolution
+OSCILLATION_FLOOR = 1e-3
+
+#: states averaged into ``initial``/``final`` (besides the load flows and ``Qs``)
+_SETTLED_STATES = {"PL1": m.S_PL1, "PL2": m.S_PL2, "Ps": m.S_PS, "Pa1": m.S_PA1,
+                   "Pa2": m.S_PA2, "x": m.S_X}
+
+
+def series(prep: Prepared, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Inputs ``U`` and algebraic outputs ``out`` along a state history (compiled)."""
+    from flowdivider.simulation._outputs import inputs_at, outputs_series_nb
+
+    U = inputs_at(prep.segs, prep.signals, prep.t_out)
+    return U, outputs_series_nb(Y, prep.p, U)
+
+
+def load_flows(prep: Prepared, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Inputs, and an outputs array in which only the load-flow columns are filled.
+
+    :func:`summaries` reads no other output, so a batch that keeps no time series
+    computes only these: ``Q_L = Cd A_L f(P_L - P_c)`` (paper Eq. 2, the model's load
+    law, the same ``orifice_flow`` as ``model_eval``).
+    """
+    from flowdivider.physics import orifice_flow
+    from flowdivider.simulation._outputs import inputs_at
+
+    U = inputs_at(prep.segs, prep.signals, prep.t_out)
+    p = prep.p
+    out = np.zeros((Y.shape[0], m.N_OUTPUTS))
+    out[:, m.O_QL1] = orifice_flow(p[m.P_CD] * U[:, m.U_AL1], Y[:, m.S_PL1] - Y[:, m.S_PC1],
+                                   p[m.P_RHO], p[m.P_PCR])
+    out[:, m.O_QL2] = orifice_flow(p[m.P_CD] * U[:, m.U_AL2], Y[:, m.S_PL2] - Y[:, m.S_PC2],
+                                   p[m.P_RHO], p[m.P_PCR])
+    return U, out
+
+
+def settled_windows(t: np.ndarray, step_time: float) -> tuple[slice, slice]:
+    """The samples of the settled windows (``t`` is sorted, so each is a slice): before
+    the disturbance (the last 20 % of the time before it, or all of it if that holds no
+    sample) and at the end (the last 10 % of the post-disturbance record, at least two
+    samples)."""
+    i0, i1 = np.searchsorted(t, (0.8 * step_time, step_time), side="left")
+    pre = slice(int(i0), int(i1))  # 0.8 step_time <= t < step_time
+    if i1 <= i0:
+        pre = slice(0, int(np.searchsorted(t, step_time, side="right")))  # t <= step_time
+    end = t[-1] - max(0.1 * (t[-1] - step_time), 2 * (t[1] - t[0]))
+    return pre, slice(int(np.searchsorted(t, end, side="left")), t.size)
+
+
+def _settled_rows(Y: np.ndarray, OUT: np.ndarray, UU: np.ndarray, sel: slice
+                  ) -> list[dict]:
+    """Mean of the main quantities of every run over the samples ``sel`` (a settled
+    window), with the flow ratio and the pressure loss."""
+    from flowdivider.analysis.metrics import pressure_loss
+
+    q = OUT[:, sel].mean(axis=1)
+    cols = {"QL1": q[:, m.O_QL1], "QL2": q[:, m.O_QL2]}
+    states = Y[:, sel].mean(axis=1)
+    cols.update({k: states[:, i] for k, i in _SETTLED_STATES.items()})
+    cols["Qs"] = UU[:, sel, m.U_QS].mean(axis=1)
+    with np.errstate(divide="ignore"):
+        cols["flow_ratio"] = np.where(cols["QL2"] != 0, cols["QL1"] / cols["QL2"], np.inf)
+    cols["pressure_loss"] = np.atleast_1d(pressure_loss(cols["Ps"], cols["PL1"], cols["PL2"]))
+    lists = {k: v.tolist() for k, v in cols.items()}
+    return [{k: v[r] for k, v in lists.items()} for r in range(Y.shape[0])]
+
+
+def oscillation(t: np.ndarray, e: np.ndarray, t_after: float, floor: float) -> dict:
+    """The oscillation check of the error ``e`` after ``t_after`` (a dict of
+    :func:`~flowdivider.analysis.stability.detect_oscillation`'s result).
+
+    Two tails are decided without the detector: one whose whole peak-to-peak is
+    within the floor is settled (the detector would say the same: its detrended
+    amplitude cannot exceed the raw one by more than the trend, which is inside that
+    peak-to-peak too), and a monotone one cannot oscillate.
+    """
+    from flowdivider.analysis.stability import detect_oscillation
+
+    tail = e[t >= t_after]
+    if tail.size and float(np.ptp(tail)) <= floor:
+        return {"oscillating": False, "amplitude": 0.5 * float(np.ptp(tail)),
+                "floor": floor, "reason": "settled: the whole tail is inside the floor"}
+    d = np.diff(tail)
+    if d.size and (np.all(d >= 0.0) or np.all(d <= 0.0)):
+        return {"oscillating": False, "amplitude": 0.0, "floor": floor,
+                "reason": "no oscillation: the tail is monotone (a trend or a recovery)"}
+    r = detect_oscillation(t, e, t_after=t_after, atol=floor)
+    return {f.name: getattr(r, f.name) for f in fields(r)}
+
+
+def _metric_rows(preps: Sequence[Prepared], OUT: np.ndarray, UU: np.ndarray,
+                 final: list[dict]) -> list[dict]:
+    """The paper's metrics (Eqs. 7-14) of every run, with ``steady`` and the pressure loss."""
+    from flowdivider.analysis.metrics import step_metrics_batch
+
+    p0 = preps[0]
+    rows = step_metrics_batch(p0.t_out, OUT[:, :, m.O_QL1], OUT[:, :, m.O_QL2], p0.step_time,
+                              qs=UU[:, :, m.U_QS],
+                              phi_frac=[p.phi_frac_desired for p in preps],
+                              cda_ratio=[p.cda_ratio for p in preps], require_steady=False)
+    out = []
+    for sm, fin in zip(rows, final, strict=True):
+        d = sm.to_dict()
+        d["steady"] = bool(sm.steady)
+        d["pressure_loss"] = fin["pressure_loss"]
+        out.append(d)
+    return out
+
+
+def summaries(preps: Sequence[Prepared], Y: np.ndarray, OUT: np.ndarray, UU: np.ndarray,
+              backend: str, stats: Sequence[dict], with_metrics: bool = True) -> list[dict]:
+    """The summary (``SimulationResult.summary()``) of each of several runs at once.
+
+    Parameters
+    ----------
+    preps : sequence of Prepared
+        The runs' prepared scenarios; they share the output grid and the step time
+        (one scenario, as in a batch).
+    Y, OUT, UU : arrays (n_runs, n_t, ...)
+        States, outputs (only the load flows are read) and inputs along ``t_out``.
+    backend : str
+    stats : sequence of dict
+        Each run's solver statistics (:func:`~flowdivider.simulation.result.run_stats`).
+    with_metrics : bool
+        Compute the paper's metrics (else ``metrics`` is empty).
+
+    Raises
+    ------
+    ParameterError
+        When the metrics cannot be computed for a run (a non-finite output).
+    """
+    p0 = preps[0]
+    t, ts = p0.t_out, p0.step_time
+    if any(p.step_time != ts or (p.t_out is not t and not np.array_equal(p.t_out, t))
+           for p in preps[1:]):
+        raise ValueError("summaries: the runs must share their output grid and step time")
+    pre, tail = settled_windows(t, ts)
+    initial, final = _settled_rows(Y, OUT, UU, pre), _settled_rows(Y, OUT, UU, tail)
+    metrics = _metric_rows(preps, OUT, UU, final) if with_metrics else [{} for _ in preps]
+    after = t > ts
+    t_after = ts + 0.5 * (t[-1] - ts)
+    E = OUT[:, after, m.O_QL1] - OUT[:, after, m.O_QL2]
+    out = []
+    for r, p in enumerate(preps):
+        osc = oscillation(t[after], E[r], t_after, OSCILLATION_FLOOR * p.qs)
+        out.append({"scenario": p.scenario.name, "backend": backend, "metrics": metrics[r],
+                    "initial": initial[r], "final": final[r],
+                    "stable": not osc["oscillating"], "oscillation": osc,
+                    "stats": stats[r]})
+    return out
+
+
+def to_result(prep: Prepared, Y: np.ndarray, out: np.ndarray, U: np.ndarray,
+              summary: dict, effects: m.Effects | None) -> SimulationResult:
+    """A :class:`SimulationResult` of one run's series and its :func:`summaries` entry."""
+    return SimulationResult(
+        t=prep.t_out, Y=Y, out=out, U=U, design=prep.design, scenario=prep.scenario,
+        backend=summary["backend"], metrics=summary["metrics"], initial=summary["initial"],
+        final=summary["final"], stable=summary["stable"], oscillation=summary["oscillation"],
+        stats=summary["stats"], effects=effects)
+
+
+def finish(prep: Prepared, Y: np.ndarray, backend: str, stats: dict,
+           effects: m.Effects | None, with_metrics: bool = True,
+           U_out: tuple[np.ndarray, np.ndarray] | None = None) -> SimulationResult:
+    """Outputs, settled values, metrics and the oscillation check for a state history:
+    :func:`summaries` with one row.
+
+    ``U_out``: the ``(U, out)`` of :func:`series`, if already computed.
+    """
+    U, out = U_out if U_out is not None else series(prep, Y)
+    s = summaries([prep], Y[None], out[None], U[None], backend, [stats], with_metrics)[0]
+    return to_result(prep, Y, out, U, s, effects)

@@ -1,0 +1,587 @@
+r"""A generic compiled Rodas4 integrator (numba) for stiff ODEs with tabulated inputs.
+
+It knows nothing of the valve: :func:`make_integrator` compiles it for any
+``register_jitable`` right-hand side ``rhs(t, y, p, u, out, dy)`` whose inputs ``u`` are
+piecewise linear in time (tables of :class:`flowdivider.scenarios.signals.Segment`,
+interpolated by :func:`flowdivider.scenarios.signals.interp_inputs`, the interpolator the
+scipy reference uses too).  Everything that runs per step is compiled: the
+finite-difference Jacobian, the LU, the stages, the error norm, the step-size
+controller and the dense output.  Python only validates the arguments, packs the
+segments into flat arrays (:mod:`flowdivider.simulation._packing`) and wraps the results.
+
+Method
+------
+Rodas4 (Hairer & Wanner, *Solving Ordinary Differential Equations II*, 2nd ed., 1996,
+Sec. IV.7; the coefficients of Hairer's ``rodas.f``, ``METH = 1``): a 6-stage,
+order-4, stiffly accurate, L-stable Rosenbrock method with an embedded order-3 error
+estimate and a continuous (dense) output of order 3.  Each step solves, with one LU of
+``E = I/(gamma h) - J`` (``gamma = 1/4``),
+
+.. math::
+    E\,k_i = f\Big(t + \alpha_i h,\; y + \sum_{j<i} a_{ij} k_j\Big)
+             + \frac{1}{h}\sum_{j<i} c_{ij} k_j + \gamma_i h\, \frac{\partial f}{\partial t}
+
+for ``i = 1..6``; ``y_{n+1} = y + \sum_{j\le 5} a_{6j} k_j + k_6`` (stiffly accurate: the
+solution is the last stage's argument plus ``k_6``), and ``k_6`` is the error estimate
+(the difference to the embedded order-3 solution).  ``J`` is a forward-difference Jacobian with
+perturbation ``sqrt(eps) max(|y_j|, jscale_j)``, recomputed at every step (Rosenbrock
+methods need the exact Jacobian for their order).  ``df/dt`` is a forward difference
+in ``t`` taken only where the inputs ramp (unless the problem is declared
+``time_dependent``).  Steps never cross an input-table knot: inside a segment the inputs
+are linear between knots, so the right-hand side is smooth over every step.
+
+Step size: Hairer's error norm ``sqrt(mean((err_i / (atol_i + rtol max(|y_i|,
+|y_new_i|)))^2))`` and the predictive (Gustafsson) controller of ``rodas.f``
+(safety 0.9, growth at most 6x, shrink at most 5x per step, no growth right after a
+rejection); a non-finite stage or a singular ``E`` rejects the step and quarters
+``h``.  Each segment starts afresh (Hairer's starting-step estimate, a new Jacobian).
+
+Failures are reported, never silent: a :class:`Status`, the time, and NaN only in the
+output rows after the failure.
+
+Layout: the stages, the Jacobian and the segment loop call ``rhs`` and are therefore
+made per right-hand side by :func:`make_integrator` (closures, renamed and cache-stamped
+by :mod:`flowdivider.simulation._jit`); the coefficients and every piece that does not
+call ``rhs`` are module-level ``register_jitable`` functions in
+:mod:`flowdivider.simulation._rodas4_steps`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from enum import IntEnum
+
+import numba
+import numpy as np
+from numba.extending import register_jitable
+
+from flowdivider.errors import ParameterError
+from flowdivider.scenarios.signals import Segment, interp_inputs
+from flowdivider.simulation._jit import (
+    combine_keys,
+    core_sources,
+    source_key,
+    stamp,
+    tag,
+    tagged,
+)
+from flowdivider.simulation._linalg import all_finite, copy_to, fill, lu_solve
+from flowdivider.simulation._packing import (
+    as_rows,
+    check_options,
+    check_segments,
+    check_t_out,
+    n_workers,
+    pack_segments,
+)
+from flowdivider.simulation._rodas4_steps import (
+    ALPHA,
+    FAILED_STEP_SHRINK,
+    GAMMA_I,
+    H_MIN_EPS,
+    I_HFAIL,
+    I_KEY,
+    I_NACC,
+    I_NFEV,
+    I_NJAC,
+    I_NREJ,
+    I_STATUS,
+    I_TFAIL,
+    KNOT_STRETCH,
+    N_INFO,
+    N_STAGES,
+    SQRT_EPS,
+    A,
+    C,
+    Opts,
+    controller,
+    dense_rows,
+    fill_rows,
+    initial_step,
+    initial_step_trial,
+    inputs_ramp,
+    iteration_matrix,
+    new_work,
+    next_knot,
+    record_failure,
+    solution_and_error,
+)
+
+__all__ = ["ST_MAX_STEPS", "ST_NONFINITE", "ST_OK", "ST_UNDERFLOW", "STATUS_MESSAGES",
+           "FastBatch", "FastRun", "Integrator", "Status", "integrate", "integrate_batch",
+           "make_integrator", "status_message"]
+
+
+# ---------------------------------------------------------------- status codes
+class Status(IntEnum):
+    """Outcome of one integration (``FastRun.status``, ``FastBatch.status``)."""
+
+    OK = 0
+    UNDERFLOW = 1  #: the step size fell below 16 eps |t|
+    MAX_STEPS = 2  #: ``max_steps`` step attempts spent
+    NONFINITE = 3  #: a non-finite state or derivative after an accepted step
+
+
+# the same codes as plain ints: numba freezes them into the kernels as constants
+ST_OK = int(Status.OK)
+ST_UNDERFLOW = int(Status.UNDERFLOW)
+ST_MAX_STEPS = int(Status.MAX_STEPS)
+ST_NONFINITE = int(Status.NONFINITE)
+#: what each status code means
+STATUS_MESSAGES = {
+    Status.OK: "ok",
+    Status.UNDERFLOW: "step size underflow",
+    Status.MAX_STEPS: "too many steps",
+    Status.NONFINITE: "non-finite state or derivative",
+}
+
+
+# ---------------------------------------------------------------- the integrator
+def _stage_functions(rhs, suffix: str):
+    """The compiled pieces that call ``rhs``: segment start, Jacobian, one step.
+
+    One factory for the three closures (each under 50 lines): they share ``rhs`` and
+    the name suffix, and numba needs them as closures over ``rhs``.
+
+    Each unpacks the :data:`Work` fields it uses into locals first: the loops then
+    index plain arrays (no reference counting of tuple members inside them)."""
+    jit = tagged(suffix, register_jitable)
+
+    @jit
+    def start(t0, t1, T, U, p, w, o, info):
+        """``f0`` at the segment start and the initial step; ``(ok, h)``."""
+        y, f0, ytmp, ftmp, u, out = w.y, w.f0, w.ytmp, w.ftmp, w.u, w.out
+        interp_inputs(t0, T, U, u)
+        rhs(t0, y, p, u, out, f0)
+        info[I_NFEV] += 1
+        if not (all_finite(f0) and all_finite(y)):
+            return False, np.nan
+        h0, d1 = initial_step_trial(y, f0, o.atol, o.rtol, t1 - t0)
+        for i in range(y.size):
+            ytmp[i] = y[i] + h0 * f0[i]
+        interp_inputs(t0 + h0, T, U, u)
+        rhs(t0 + h0, ytmp, p, u, out, ftmp)
+        info[I_NFEV] += 1
+        return True, initial_step(y, f0, ftmp, o.atol, o.rtol, h0, d1, t1 - t0, o.h_max)
+
+    @jit
+    def jacobian(t, t0, tstop, T, U, p, w, o, ramp, info):
+        """``w.J`` by forward differences and ``w.ft = df/dt`` (0 unless ``ramp``);
+        leaves ``w.u`` at the inputs at ``t``."""
+        y, f0, ft, ftmp, J, u, out = w.y, w.f0, w.ft, w.ftmp, w.J, w.u, w.out
+        jscale = o.jscale
+        n = y.size
+        interp_inputs(t, T, U, u)
+        if ramp:  # a forward difference inside the current piece of the table
+            dt = SQRT_EPS * max(abs(t), 1e-3 * (tstop - t0))
+            dt = min(dt, 0.5 * (tstop - t))
+            interp_inputs(t + dt, T, U, u)
+            rhs(t + dt, y, p, u, out, ftmp)
+            info[I_NFEV] += 1
+            for i in range(n):
+                ft[i] = (ftmp[i] - f0[i]) / dt
+            interp_inputs(t, T, U, u)
+        else:
+            fill(ft, 0.0)
+        for j in range(n):
+            yj = y[j]
+            dj = SQRT_EPS * max(abs(yj), jscale[j])
+            y[j] = yj + dj
+            dj = y[j] - yj
+            rhs(t, y, p, u, out, ftmp)
+            y[j] = yj
+            for i in range(n):
+                J[i, j] = (ftmp[i] - f0[i]) / dj
+        info[I_NFEV] += n
+        info[I_NJAC] += 1
+
+    @jit
+    def step(t, h, T, U, p, w, o, ramp, info):
+        """One Rodas4 step from ``(t, w.y)``: the stages into ``w.K``, the solution into
+        ``w.ynew``; returns the error norm (inf if ``E`` is singular).
+
+        The stage sums are written out here rather than in helpers: they run six times
+        per step, and a call with array arguments costs reference counting (measured:
+        4 % of the kernel's time)."""
+        y, f0, ft, ftmp, ytmp, b, K = w.y, w.f0, w.ft, w.ftmp, w.ytmp, w.b, w.K
+        E, piv, u, out = w.E, w.piv, w.u, w.out
+        if not iteration_matrix(w.J, h, E, piv):
+            return np.inf
+        n = y.size
+        hi = 1.0 / h
+        for st in range(N_STAGES):
+            if st == 0:
+                fst = f0
+            else:  # f at t + alpha_st h, y + sum_j a_st,j k_j
+                for i in range(n):
+                    acc = y[i]
+                    for j in range(st):
+                        acc += A[st, j] * K[j, i]
+                    ytmp[i] = acc
+                ts = t + ALPHA[st] * h
+                if ramp:
+                    interp_inputs(ts, T, U, u)
+                rhs(ts, ytmp, p, u, out, ftmp)
+                fst = ftmp
+            gh = GAMMA_I[st] * h  # b = f + gamma_st h df/dt + sum_j c_st,j k_j / h
+            for i in range(n):
+                acc = 0.0
+                for j in range(st):
+                    acc += C[st, j] * K[j, i]
+                b[i] = fst[i] + gh * ft[i] + acc * hi
+            lu_solve(E, piv, b)
+            for i in range(n):
+                K[st, i] = b[i]
+        info[I_NFEV] += N_STAGES - 1
+        if ramp:
+            interp_inputs(t, T, U, u)
+        return solution_and_error(y, ytmp, K, o.atol, o.rtol, w.ynew)
+
+    return start, jacobian, step
+
+
+def _segment_function(rhs, suffix: str, start, jacobian, step):
+    """The compiled step loop over one segment."""
+
+    @tagged(suffix, register_jitable)
+    def segment(t0, t1, T, U, p, w, o, t_out, io, Yo, info):
+        """Integrate ``w.y`` from ``t0`` to ``t1``; ``(status, next output index)``."""
+        y, ynew, K, f0, u, out = w.y, w.ynew, w.K, w.f0, w.u, w.out
+        ok, h = start(t0, t1, T, U, p, w, o, info)
+        if not ok:
+            record_failure(info, t0, np.nan)
+            return ST_NONFINITE, io
+        t = t0
+        first, reject, errold, hold = True, False, 1.0, h
+        need_jac, ramp, kn = True, o.tdep, 1
+        while True:
+            kn = next_knot(T, kn, t)  # steps never cross a knot
+            tstop = T[kn]
+            if t >= t1:
+                return ST_OK, io
+            if info[I_NACC] + info[I_NREJ] >= o.max_steps:
+                record_failure(info, t, h)
+                return ST_MAX_STEPS, io
+            if not (h >= H_MIN_EPS * max(abs(t), abs(tstop))):
+                record_failure(info, t, h)
+                return ST_UNDERFLOW, io
+            h = min(h, o.h_max)
+            hit = t + KNOT_STRETCH * h >= tstop
+            if hit:
+                h = tstop - t
+            if need_jac:
+                ramp = o.tdep or inputs_ramp(U, kn)
+                jacobian(t, t0, tstop, T, U, p, w, o, ramp, info)
+                need_jac = False
+            err = step(t, h, T, U, p, w, o, ramp, info)
+            if not np.isfinite(err):
+                info[I_NREJ] += 1
+                reject = True
+                h *= FAILED_STEP_SHRINK
+                continue
+            hnew, first, hold, errold = controller(h, err, first, reject, hold, errold)
+            if err > 1.0:
+                info[I_NREJ] += 1
+                reject = True
+                h = hnew
+                continue
+            reject = False
+            info[I_NACC] += 1
+            tn = tstop if hit else t + h
+            io = dense_rows(t_out, io, t, h, tn, y, ynew, K, Yo)
+            copy_to(ynew, y)
+            t = tn
+            interp_inputs(t, T, U, u)
+            rhs(t, y, p, u, out, f0)
+            info[I_NFEV] += 1
+            if not (all_finite(f0) and all_finite(y)):
+                record_failure(info, t, h)
+                return ST_NONFINITE, io
+            need_jac = True
+            h = hnew
+
+    return segment
+
+
+def _kernel(suffix: str, segment, n_out: int, key: float, cache: bool):
+    """The compiled entry point over designs ``lo..hi-1`` (releases the GIL)."""
+
+    @tagged(suffix, register_jitable)
+    def solve_one(y0, p, segt, segK, segT, segU, nseg, t_out, o, Yo, info):
+        fill(info, 0.0)
+        info[I_TFAIL] = np.nan
+        info[I_HFAIL] = np.nan
+        w = new_work(y0, segU.shape[2], n_out)
+        io = fill_rows(t_out, 0, segt[0, 0], w.y, Yo)
+        status = ST_OK
+        for s in range(nseg):
+            K = segK[s]
+            status, io = segment(segt[s, 0], segt[s, 1], segT[s, :K], segU[s, :K, :], p, w,
+                                 o, t_out, io, Yo, info)
+            if status != ST_OK:
+                break
+        if status != ST_OK:
+            fill(w.y, np.nan)  # the rows after a failure
+        io = fill_rows(t_out, io, np.inf, w.y, Yo)
+        info[I_STATUS] = status
+        info[I_KEY] = stamp(key)
+
+    @tagged(suffix, numba.njit(cache=cache, nogil=True, error_model="numpy"))
+    def kernel(lo, hi, Y0, P, segt, segK, segT, segU, nseg, t_out, rtol, atol, jscale,
+               max_steps, h_max, tdep, Yout, info):
+        o = Opts(rtol, atol, jscale, max_steps, h_max, tdep)
+        ms = segt.shape[0]
+        for d in range(lo, hi):
+            ds = d if ms > 1 else 0
+            solve_one(Y0[d], P[d], segt[ds], segK[ds], segT[ds], segU[ds], nseg[ds],
+                      t_out, o, Yout[d], info[d])
+        stamp(key)
+
+    return kernel
+
+
+#: stamp of the integrator's own sources, part of every kernel's cache key
+CORE_KEY = source_key(core_sources())
+
+
+@dataclass(frozen=True)
+class Integrator:
+    """A compiled Rodas4 integrator specialised to one right-hand side.
+
+    Built by :func:`make_integrator`; run with :func:`integrate` / :func:`integrate_batch`.
+    ``kernel(lo, hi, Y0, P, segt, segK, segT, segU, nseg, t_out, rtol, atol, jscale,
+    max_steps, h_max, tdep, Yout, info)`` integrates the designs ``lo..hi-1`` of packed
+    arrays (:mod:`flowdivider.simulation._packing`) and releases the GIL, so threads
+    can share a batch; ``info (m, N_INFO)`` receives the ``I_*`` entries.  The kernel is
+    generic in the sizes: one compiled ``rhs`` may serve several problems
+    (``dataclasses.replace(integ, n_states=..., n_inputs=...)``).
+    """
+
+    kernel: object
+    n_states: int
+    n_inputs: int
+    time_dependent: bool = False
+    name: str = "rhs"
+
+
+def make_integrator(rhs, n_states: int, n_inputs: int, n_out: int = 1, *,
+                    time_dependent: bool = False, cache: bool = True,
+                    key: float = 0.0, name: str = "") -> Integrator:
+    """Compile a Rodas4 integrator for ``rhs`` (see the module docstring for the method).
+
+    Parameters
+    ----------
+    rhs : register_jitable function
+        ``rhs(t, y, p, u, out, dy)``: fill ``dy`` with ``dy/dt`` at time ``t`` [s],
+        state ``y``, parameters ``p`` and inputs ``u`` (length ``n_inputs``, interpolated
+        by the kernel in the segment's table by ``interp_inputs``); ``out`` (length
+        ``n_out``) is a work array for it.
+    n_states, n_inputs, n_out : int
+        Sizes of the state, the input vector and the ``out`` work array.
+    time_dependent : bool
+        True if ``rhs`` depends on ``t`` other than through the input table; then
+        ``df/dt`` is computed at every step, otherwise only where an input ramps.
+    cache : bool
+        Cache the compiled kernel on disk (numba ``cache=True``).
+    key : float
+        A stamp of the sources ``rhs`` depends on
+        (:func:`flowdivider.simulation._jit.source_key`); combined with the stamp of the
+        integrator's own sources into the cache key, so editing either recompiles.
+    name : str
+        For messages.
+    """
+    n_out = max(int(n_out), 1)
+    full_key = combine_keys(float(key), CORE_KEY)
+    suffix = tag(getattr(rhs, "__module__", ""), getattr(rhs, "__qualname__", repr(rhs)),
+                 full_key)
+    start, jacobian, step = _stage_functions(rhs, suffix)
+    segment = _segment_function(rhs, suffix, start, jacobian, step)
+    kernel = _kernel(suffix, segment, n_out, full_key, cache)
+    return Integrator(kernel, int(n_states), int(n_inputs), bool(time_dependent),
+                      name or getattr(rhs, "__name__", "rhs"))
+
+
+# ---------------------------------------------------------------- results
+@dataclass(frozen=True)
+class FastRun:
+    """One compiled integration.
+
+    Attributes
+    ----------
+    Y : (len(t_out), n_states) ndarray
+        States at ``t_out`` (dense output); NaN rows after a failure only.
+    status : int
+        A :class:`Status` code: 0 ok; 1 step size underflow; 2 too many steps;
+        3 non-finite state or derivative.
+    message : str
+        ``"ok"`` or what failed and at which time (:func:`status_message`).
+    n_steps, n_rejected, n_jac : int
+        Accepted steps, rejected steps, Jacobian evaluations.
+    t_fail : float
+        Time of the failure [s] (NaN if ok).
+    n_fev : int
+        Right-hand-side evaluations (Jacobian columns included).
+    """
+
+    Y: np.ndarray
+    status: int
+    message: str
+    n_steps: int
+    n_rejected: int
+    n_jac: int
+    t_fail: float
+    n_fev: int = 0
+
+    @property
+    def ok(self) -> bool:
+        return self.status == ST_OK
+
+
+@dataclass(frozen=True)
+class FastBatch:
+    """Many compiled integrations (one per design); failures are recorded, never raised.
+
+    ``Y`` (m, len(t_out), n_states); ``status`` (:class:`Status` codes), ``n_steps``,
+    ``n_rejected``, ``n_jac``, ``t_fail`` (m,); ``messages`` one string per design
+    (``"ok"`` or the failure).
+    """
+
+    Y: np.ndarray
+    status: np.ndarray
+    n_steps: np.ndarray
+    messages: list[str]
+    n_rejected: np.ndarray
+    n_jac: np.ndarray
+    t_fail: np.ndarray
+
+    @property
+    def ok(self) -> np.ndarray:
+        return self.status == ST_OK
+
+
+def status_message(status: int, t_fail: float = math.nan, h_fail: float = math.nan,
+                   max_steps: int | None = None) -> str:
+    """The message of a run's outcome: :data:`STATUS_MESSAGES` with the time of the
+    failure (and the step size, or the step limit, where they explain it)."""
+    try:
+        st = Status(int(status))
+    except ValueError:
+        return f"failure code {int(status)} at t = {t_fail:.9g} s"
+    text = STATUS_MESSAGES[st]
+    if st == Status.OK:
+        return text
+    if st == Status.UNDERFLOW:
+        text += f" (h = {h_fail:.3g} s)"
+    elif st == Status.MAX_STEPS and max_steps is not None:
+        text += f" (max_steps = {max_steps})"
+    return f"{text} at t = {t_fail:.9g} s"
+
+
+def _message(info: np.ndarray, max_steps: int) -> str:
+    return status_message(int(info[I_STATUS]), info[I_TFAIL], info[I_HFAIL], max_steps)
+
+
+# ---------------------------------------------------------------- running
+def _run(integ: Integrator, Y0: np.ndarray, P: np.ndarray, segs_list, t_out, rtol, atol,
+         jscale, max_steps, h_max, parallel: bool, workers: int | None):
+    """Validate, pack, run the kernel (serially or on threads); the raw info array."""
+    n = integ.n_states
+    t_start, t_end = segs_list[0][0].t0, segs_list[0][-1].t1
+    for i, s in enumerate(segs_list):
+        what = f"design {i} segments" if len(segs_list) > 1 else "segments"
+        check_segments(s, integ.n_inputs, what)
+        if s[0].t0 != t_start or s[-1].t1 != t_end:
+            raise ParameterError(f"{what} span [{s[0].t0:g}, {s[-1].t1:g}] s, "
+                                 f"not [{t_start:g}, {t_end:g}] s like design 0")
+    t = check_t_out(t_out, t_start, t_end)
+    rtol, atol, js, max_steps, h_max = check_options(rtol, atol, jscale, max_steps, h_max, n)
+    if not (np.all(np.isfinite(Y0)) and np.all(np.isfinite(P))):
+        raise ParameterError("initial states and parameters must be finite")
+    m = Y0.shape[0]
+    packed = pack_segments(segs_list, integ.n_inputs)
+    Yout = np.empty((m, t.size, n))
+    info = np.zeros((m, N_INFO))
+    args = (Y0, P, *packed, t, rtol, atol, js, max_steps, h_max,
+            bool(integ.time_dependent), Yout, info)
+    workers = n_workers() if workers is None else max(1, int(workers))
+    if not parallel or workers == 1 or m < 2:
+        integ.kernel(0, m, *args)
+    else:
+        # small chunks handed out dynamically: designs differ in cost
+        chunk = max(1, min(32, m // (8 * workers)))
+        bounds = [(i, min(i + chunk, m)) for i in range(0, m, chunk)]
+        with ThreadPoolExecutor(max_workers=workers) as ex:
+            for _ in ex.map(lambda b: integ.kernel(b[0], b[1], *args), bounds):
+                pass
+    return Yout, info, max_steps
+
+
+def _segment_lists(segs_per_design, Y0: np.ndarray, P: np.ndarray):
+    """``(segs_list, m)``: one list per design, or one shared list (then ``m`` from
+    the rows of ``Y0`` or ``P``)."""
+    if len(segs_per_design) > 0 and isinstance(segs_per_design[0], Segment):
+        m = Y0.shape[0] if Y0.ndim == 2 else (P.shape[0] if P.ndim == 2 else 1)
+        return [list(segs_per_design)], m
+    segs_list = [list(s) for s in segs_per_design]
+    m = len(segs_list)
+    if m == 0:
+        raise ParameterError("segs_per_design: at least one design is needed")
+    first = segs_list[0]
+    if all(len(s) == len(first) and all(a is b for a, b in zip(s, first, strict=True))
+           for s in segs_list[1:]):
+        segs_list = segs_list[:1]
+    return segs_list, m
+
+
+def integrate_batch(integ: Integrator, Y0, P, segs_per_design, t_out, *, rtol: float = 1e-6,
+                    atol=None, jscale=None, max_steps: int = 500_000,
+                    h_max: float | None = None, parallel: bool = True,
+                    n_workers: int | None = None) -> FastBatch:
+    """Integrate ``m`` problems with one compiled integrator.
+
+    ``segs_per_design`` is one list of segments per design, or a single list shared by
+    all.  ``jscale`` (n,) sets the Jacobian perturbation: ``sqrt(eps) max(|y_j|,
+    jscale_j)`` (default ``jscale = 1e-5``, as in rodas.f); ``h_max`` caps the step
+    size [s].  ``parallel`` runs chunks of designs on a pool of
+    ``n_workers`` threads (default: the usable cores; the kernel releases the GIL); the
+    results do not depend on it.
+    """
+    Y0 = np.asarray(Y0, dtype=float)
+    P = np.asarray(P, dtype=float)
+    segs_list, m = _segment_lists(segs_per_design, Y0, P)
+    Y0 = as_rows("Y0", Y0, m, integ.n_states)
+    P = as_rows("P", P, m, P.shape[-1])
+    Yout, info, max_steps = _run(integ, Y0, P, segs_list, t_out, rtol, atol, jscale,
+                                 max_steps, h_max, parallel, n_workers)
+    return FastBatch(
+        Y=Yout, status=info[:, I_STATUS].astype(np.int64),
+        n_steps=info[:, I_NACC].astype(np.int64),
+        messages=[_message(info[d], max_steps) for d in range(m)],
+        n_rejected=info[:, I_NREJ].astype(np.int64),
+        n_jac=info[:, I_NJAC].astype(np.int64), t_fail=info[:, I_TFAIL].copy(),
+    )
+
+
+def integrate(integ: Integrator, y0, p, segs: Sequence[Segment], t_out, *,
+              rtol: float = 1e-6, atol=None, jscale=None, max_steps: int = 500_000,
+              h_max: float | None = None) -> FastRun:
+    """Integrate one problem with a compiled integrator (options as :func:`integrate_batch`)."""
+    y0 = np.asarray(y0, dtype=float)
+    if y0.shape != (integ.n_states,):
+        raise ParameterError(f"y0 must have shape ({integ.n_states},), got {y0.shape}")
+    p = np.atleast_1d(np.asarray(p, dtype=float))
+    if p.ndim != 1:
+        raise ParameterError(f"p must be one-dimensional, got shape {p.shape}")
+    if isinstance(segs, Segment) or not isinstance(segs, Sequence) or not segs \
+            or not all(isinstance(g, Segment) for g in segs):
+        raise ParameterError("segs must be a non-empty list of Segment")
+    Yout, info, max_steps = _run(integ, y0[None, :].copy(), p[None, :].copy(), [list(segs)],
+                                 t_out, rtol, atol, jscale, max_steps, h_max, False, 1)
+    inf = info[0]
+    return FastRun(Y=Yout[0], status=int(inf[I_STATUS]), message=_message(inf, max_steps),
+                   n_steps=int(inf[I_NACC]), n_rejected=int(inf[I_NREJ]),
+                   n_jac=int(inf[I_NJAC]), t_fail=float(inf[I_TFAIL]),
+                   n_fev=int(inf[I_NFEV]))
