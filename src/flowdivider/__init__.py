@@ -47,7 +47,10 @@ _API = {
     "pressure_loss": "analysis.metrics",
     "read_response_csv": "analysis.measured",
     "repeatability": "analysis.measured",
-    "linearize": "analysis.stability",
+    "linearize": "analysis.linearization",
+    "linearize_state": "analysis.linearization",
+    "operating_point": "analysis.linearization",
+    "damp": "analysis.stability",
     "stability": "analysis.stability",
     "stability_map": "analysis.stability",
     "detect_oscillation": "analysis.stability",
@@ -56,6 +59,9 @@ _API = {
     "optimize_valve": "studies.valve_optimization",
     "reproduce": "report",
     "BatchResult": "simulation",
+    "RunStatus": "simulation",
+    "STATS_KEYS": "simulation",
+    "step_metrics_batch": "analysis.metrics",
 }
 
 __all__ = sorted(_API) + ["__version__"]

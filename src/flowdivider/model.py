@@ -297,6 +297,23 @@ def model_eval(y, p, u, dy, out):
     out[O_FSTOP] = Fstop
 
 
+def check_params(p) -> np.ndarray:
+    """``p`` as a float array whose last axis holds the :data:`N_PARAMS` model parameters.
+
+    Raises :class:`~flowdivider.errors.ParameterError` for another length or a
+    non-finite entry (one parameter vector or a stack of them).
+    """
+    from flowdivider.errors import ParameterError
+
+    p = np.asarray(p, dtype=float)
+    if p.shape[-1] != N_PARAMS:
+        raise ParameterError(f"p must have {N_PARAMS} parameters (model.build_params), "
+                             f"got shape {p.shape}")
+    if not np.all(np.isfinite(p)):
+        raise ParameterError("p: every model parameter must be finite")
+    return p
+
+
 def rhs(y: np.ndarray, p: np.ndarray, u: np.ndarray) -> np.ndarray:
     """d state/dt for one state (convenience wrapper of :func:`model_eval`)."""
     dy = np.empty(N_STATES)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from flowdivider.cli._common import add_design_args, load_design, positive_int, write_json
+from flowdivider.cli._common import add_design_args, load_design, positive_int
 
 
 def register(sub: argparse._SubParsersAction, parents: list) -> None:
@@ -97,9 +97,7 @@ def run(args: argparse.Namespace) -> tuple[dict, str]:
                          pareto_budget=args.pareto or 0)
     d = res.to_dict()
     if args.out:
-        out = Path(args.out)
-        out.mkdir(parents=True, exist_ok=True)
-        write_json(out / "valve_optimization.json", d)
+        out = Path(args.out)  # optimize_valve wrote valve_optimization.json there
         from flowdivider.plots.optimize_plots import plot_convergence, plot_pareto
 
         plot_convergence(res.runs, out / "convergence.png", names, [bounds[n] for n in names])

@@ -26,6 +26,7 @@ from flowdivider.model import (
     S_X,
     U_PC1,
     U_PC2,
+    check_params,
 )
 from flowdivider.simulation._jit import source_key, stamp, tag, tagged, valve_sources
 from flowdivider.simulation._linalg import copy_to, lu_factor, lu_solve, max_abs, sum_squares
@@ -161,16 +162,6 @@ def equilibrium_residual_compiled(zs: np.ndarray, p: np.ndarray, u: np.ndarray,
                             float(friction_offset), y)
 
 
-def _check_params(P) -> np.ndarray:
-    P = np.asarray(P, dtype=float)
-    if P.shape[-1] != N_PARAMS:
-        raise ParameterError(f"p must have {N_PARAMS} parameters (model.build_params), "
-                             f"got shape {P.shape}")
-    if not np.all(np.isfinite(P)):
-        raise ParameterError("p: every model parameter must be finite")
-    return P
-
-
 def equilibrium_fast_batch(Yg: np.ndarray, P: np.ndarray, Ubatch: np.ndarray,
                            tol: float = 1e-9, max_iter: int = 60):
     """Static equilibria of many designs by compiled damped Newton (see :func:`equilibrium_fast`).
@@ -178,7 +169,7 @@ def equilibrium_fast_batch(Yg: np.ndarray, P: np.ndarray, Ubatch: np.ndarray,
     ``Yg`` (m, N_STATES) guesses, ``P`` (m, N_PARAMS), ``Ubatch`` (m, N_INPUTS); single
     rows are shared.  Returns ``(Y, ok)``: (m, N_STATES) states and (m,) bool.
     """
-    P = _check_params(P)
+    P = check_params(P)
     Yg = np.asarray(Yg, dtype=float)
     Ubatch = np.asarray(Ubatch, dtype=float)
     m = max(a.shape[0] if a.ndim == 2 else 1 for a in (Yg, P, Ubatch))

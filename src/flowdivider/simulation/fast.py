@@ -24,8 +24,14 @@ import numba
 import numpy as np
 from numba.extending import register_jitable
 
-from flowdivider.errors import ParameterError
-from flowdivider.model import N_INPUTS, N_OUTPUTS, N_PARAMS, N_STATES, STATE_SCALE, model_eval
+from flowdivider.model import (
+    N_INPUTS,
+    N_OUTPUTS,
+    N_STATES,
+    STATE_SCALE,
+    check_params,
+    model_eval,
+)
 from flowdivider.scenarios.signals import Segment
 from flowdivider.simulation._jit import model_sources, source_key, stamp, tag, tagged, valve_sources
 from flowdivider.simulation._newton import equilibrium_fast, equilibrium_fast_batch
@@ -85,16 +91,6 @@ MODEL_INTEGRATOR = make_integrator(model_rhs, N_STATES, N_INPUTS, N_OUTPUTS, key
                                    name="flowdivider model")
 
 
-def _check_params(p) -> np.ndarray:
-    p = np.asarray(p, dtype=float)
-    if p.shape[-1] != N_PARAMS:
-        raise ParameterError(f"p must have {N_PARAMS} parameters (model.build_params), "
-                             f"got shape {p.shape}")
-    if not np.all(np.isfinite(p)):
-        raise ParameterError("p: every model parameter must be finite")
-    return p
-
-
 def run_fast(y0: np.ndarray, p: np.ndarray, segs: list[Segment], t_out: np.ndarray,
              rtol: float = 1e-6, atol: np.ndarray | None = None,
              max_steps: int = 500_000, *, h_max: float | None = None) -> FastRun:
@@ -127,7 +123,7 @@ def run_fast(y0: np.ndarray, p: np.ndarray, segs: list[Segment], t_out: np.ndarr
         ``status != Status.OK`` on failure, with ``message`` and ``t_fail``; never
         raises for a numerical failure.
     """
-    p = _check_params(p)
+    p = check_params(p)
     if atol is None:
         atol = DEFAULT_ATOL
     return integrate(MODEL_INTEGRATOR, y0, p, segs, t_out, rtol=rtol, atol=atol,
@@ -158,7 +154,7 @@ def run_fast_batch(Y0: np.ndarray, P: np.ndarray, segs_per_design: Sequence[list
     FastBatch
         Per-design ``status`` and ``messages``; failures are recorded, never raised.
     """
-    P = _check_params(P)
+    P = check_params(P)
     if atol is None:
         atol = DEFAULT_ATOL
     return integrate_batch(MODEL_INTEGRATOR, Y0, P, segs_per_design, t_out, rtol=rtol,
