@@ -13,6 +13,9 @@ Measures, on this machine:
 * peak memory (resident set) of a process that runs the batch;
 * first-call latency in a fresh process (compilation cache warm);
 * the largest difference between the backends' load flows and metrics.
+
+Each run ends when steady (simulation/steadiness.py): the standard test of Table 3 is
+integrated to 1 s and continued to 2 s; so is a batch design that is not steady at 1 s.
 """
 
 from __future__ import annotations
@@ -28,6 +31,21 @@ from pathlib import Path
 import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
+
+
+def _timed(fn, *args, **kwargs):
+    """``(fn(*args, **kwargs), seconds)`` with the garbage collector off during the call
+    (timeit's convention).  No collection right before it: a full collection walks the
+    whole heap and leaves the caches cold, which costs the next call ~0.6 ms."""
+    import gc
+
+    gc.disable()
+    try:
+        t = time.perf_counter()
+        out = fn(*args, **kwargs)
+        return out, time.perf_counter() - t
+    finally:
+        gc.enable()
 
 
 def _sample(n: int, seed: int = 3):
@@ -48,9 +66,7 @@ def _child_batch(n: int) -> dict:
 
     designs = _sample(n)
     simulate_batch(designs[:4])  # compile / load cache
-    t = time.perf_counter()
-    res = simulate_batch(designs)
-    wall = time.perf_counter() - t
+    res, wall = _timed(simulate_batch, designs)
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
     return {"wall": wall, "ok": int(res.ok.sum()), "n": n, "peak_rss": peak}
 
@@ -82,25 +98,29 @@ def main() -> None:
     d = fd.ValveDesign.paper_optimum()
     simulate(d, sc, backend="fast")
     ref_t, fast_t = [], []
+    # each call timed as timeit does (garbage collector off during the call), for both
+    # backends alike: otherwise a collection triggered by the other backend's garbage
+    # lands in whichever call comes next
+    # and each backend's repeats in a block of their own (each measured warm, as a user
+    # running many simulations sees it), reference first
     for _ in range(a.repeats):
-        t = time.perf_counter()
-        ref = simulate(d, sc, backend="scipy")
-        ref_t.append(time.perf_counter() - t)
-        t = time.perf_counter()
-        fast = simulate(d, sc, backend="fast")
-        fast_t.append(time.perf_counter() - t)
+        ref, dt = _timed(simulate, d, sc, backend="scipy")
+        ref_t.append(dt)
+    for _ in range(a.repeats):
+        fast, dt = _timed(simulate, d, sc, backend="fast")
+        fast_t.append(dt)
     t_ref, t_fast = float(np.median(ref_t)), float(np.median(fast_t))
-    dq = float(max(np.max(np.abs(ref.QL1 - fast.QL1)), np.max(np.abs(ref.QL2 - fast.QL2)))
-               / 1e-3)
+    n = min(ref.t.size, fast.t.size)  # records end when steady: compare what both have
+    dq = float(max(np.max(np.abs(ref.QL1[:n] - fast.QL1[:n])),
+                   np.max(np.abs(ref.QL2[:n] - fast.QL2[:n]))) / 1e-3)
     dm = max(abs(fast.metrics[k] - ref.metrics[k]) / abs(ref.metrics[k])
              for k in ("ess_percent", "ecudy", "ecu", "pressure_loss"))
+    dess = abs(fast.metrics["ess_percent"] - ref.metrics["ess_percent"])
     # reference per design on a subsample of the batch's designs
     sub = _sample(a.batch)[: a.ref_sample]
     per = []
     for dd in sub:
-        t = time.perf_counter()
-        simulate(dd, sc, backend="scipy")
-        per.append(time.perf_counter() - t)
+        per.append(_timed(simulate, dd, sc, backend="scipy")[1])
     t_ref_design = float(np.median(per))
     child = subprocess.run([sys.executable, __file__, "--child", str(a.batch)],
                            capture_output=True, text=True, check=True)
@@ -119,6 +139,9 @@ def main() -> None:
         ("first call in a fresh process (import + cached compile + run)", f"{first:.2f} s"),
         ("largest load-flow difference between backends", f"{dq * 100:.4f} % of Q_s"),
         ("largest metric difference between backends", f"{dm * 100:.3f} %"),
+        ("%E_ss difference between backends", f"{dess:.2g} points"),
+        ("standard test record (ends when steady), reference / fast",
+         f"{ref.t[-1]:g} s / {fast.t[-1]:g} s"),
     ]
     table = "| quantity | measured |\n|---|---|\n" + "\n".join(f"| {k} | {v} |" for k, v in rows)
     import os

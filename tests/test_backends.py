@@ -1,11 +1,14 @@
-"""The compiled backend agrees with the scipy reference (issue 6).
+"""The compiled backend agrees with the scipy reference (issues 6 and 10).
 
 Both integrate the same ``model_eval`` at ``rtol = 1e-6`` (per-state ``atol`` 1e-6 of
 each state's scale): the reference with Radau IIA (order 5), the fast path with Rodas4
-(order 4).  Acceptance: load flows within 0.1 % of ``Q_s`` at every output time, and
-every metric within 1 % (relative, or 1e-3 % of Q_s absolute for metrics near zero,
-where a relative comparison is meaningless) on the three scenarios and on random
-designs inside the optimisation bounds.
+(order 4).  Acceptance (issue 10): load flows within 0.1 % of ``Q_s`` at every output
+time, ``%E_ss`` within 0.01 points, and every other metric within 1 % (relative, or
+1e-3 % of Q_s absolute for metrics near zero, where a relative comparison is
+meaningless) on the three scenarios and on random designs inside the optimisation
+bounds.  Each run ends when steady (simulation/steadiness.py); the two backends may
+stop at different record lengths when one of them is just at the threshold, so the
+flows are compared over the times both recorded.
 """
 
 from __future__ import annotations
@@ -28,8 +31,13 @@ METRICS = ("ess_percent", "ecu", "ecuss", "ecudy", "ecudy_percent", "pressure_lo
 
 
 def _compare(a, b, qs: float) -> None:
-    assert np.max(np.abs(a.QL1 - b.QL1)) < 1e-3 * qs
-    assert np.max(np.abs(a.QL2 - b.QL2)) < 1e-3 * qs
+    n = min(a.t.size, b.t.size)
+    assert np.array_equal(a.t[:n], b.t[:n])
+    assert np.max(np.abs(a.QL1[:n] - b.QL1[:n])) < 1e-3 * qs
+    assert np.max(np.abs(a.QL2[:n] - b.QL2[:n])) < 1e-3 * qs
+    assert a.metrics["steady"] and b.metrics["steady"]
+    # issue 10: %E_ss within 0.01 points (the resolution the steady check guarantees)
+    assert abs(a.metrics["ess_percent"] - b.metrics["ess_percent"]) <= 0.01
     scale = {"ess_percent": 1e-3, "ecudy_percent": 1e-3, "ecuss_percent": 1e-3,
              "ecu": 1e-5 * qs * 0.2, "ecuss": 1e-5 * qs * 0.2, "ecudy": 1e-5 * qs * 0.2,
              "pressure_loss": 1.0}
@@ -47,26 +55,49 @@ def test_fast_matches_reference_on_every_scenario(scenario):
     _compare(fast, ref, ref.Qs[0])
 
 
-def test_fast_matches_reference_on_random_designs():
-    """Five designs drawn uniformly inside the default optimisation bounds (seeded).
+@pytest.mark.parametrize("dp_fixed", [154e3, 430e3, 1459e3])
+def test_fast_matches_reference_on_table4_rig_tests(dp_fixed):
+    """The three Table 4 rig tests (dP_L 1630 kPa), each until steady."""
+    sc = rig_test(dp_fixed, 1630e3)
+    _compare(simulate(None, sc, backend="fast"), simulate(None, sc, backend="scipy"),
+             sc.Qs)
 
-    (With the earlier Stribeck friction default one of them, a 0.5 mm groove on an
-    18.5 mm spool, took the reference 2 minutes; see docs/model.md Sec. 2.6.)
-    """
-    rng = np.random.default_rng(7)
+
+def _random_designs(n: int, seed: int) -> list:
+    """``n`` designs drawn uniformly inside the default optimisation bounds (seeded)."""
+    rng = np.random.default_rng(seed)
     base = fd.ValveDesign.paper_optimum()
     designs = []
-    while len(designs) < 5:
+    while len(designs) < n:
         vals = {k: rng.uniform(lo, hi) for k, (lo, hi) in DEFAULT_BOUNDS.items()}
         try:
             designs.append(base.with_values(**vals))
         except fd.ParameterError:
             continue
+    return designs
+
+
+def _compare_designs(designs) -> None:
     batch = simulate_batch(designs, standard_test(), backend="fast", keep_series=True)
     for d, fast in zip(designs, batch.results, strict=True):
         ref = simulate(d, standard_test(), backend="scipy")
         assert fast is not None
         _compare(fast, ref, 1e-3)
+
+
+def test_fast_matches_reference_on_random_designs():
+    """Five designs inside the bounds, through the batch path (records until steady).
+
+    (With the earlier Stribeck friction default one of them, a 0.5 mm groove on an
+    18.5 mm spool, took the reference 2 minutes; see docs/model.md Sec. 2.6.)
+    """
+    _compare_designs(_random_designs(5, seed=7))
+
+
+@pytest.mark.slow
+def test_fast_matches_reference_on_twenty_random_designs():
+    """Issue 10's acceptance: 20 designs inside the bounds (another seed)."""
+    _compare_designs(_random_designs(20, seed=10))
 
 
 def test_batch_equals_single_runs_and_reports_failures():
@@ -94,9 +125,12 @@ def test_batch_equals_single_runs_and_reports_failures():
 def test_stats_have_the_same_keys_on_every_backend():
     """``stats``: the keys of STATS_KEYS on every backend, single run or batch; a value a
     backend cannot tell is None, the others are counts (wall time in seconds)."""
-    prep = standard_test().prepare()
+    # a fixed record: a run extended until steady integrates one more segment per
+    # continuation (tested in test_steadiness.py)
+    sc = standard_test(t_end=1.0)
+    prep = sc.prepare()
     for backend in BACKENDS:
-        st = simulate(None, standard_test(), backend=backend).stats
+        st = simulate(None, sc, backend=backend).stats
         assert tuple(st) == STATS_KEYS, backend
         assert st["n_segments"] == len(prep.segs)
         assert st["n_rhs"] > st["n_jac"] >= 1  # each Jacobian costs n_states evaluations

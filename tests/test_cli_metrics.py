@@ -126,9 +126,29 @@ def test_unsteady_record_exit_2_or_allowed(tmp_path, capsys):
     p = write(tmp_path / "osc.csv", t, q1 + osc, q2 - osc)
     rc, _, err = run(capsys, "metrics", p, "--step-time", "0.4")
     assert rc == 2
-    assert_one_error_line(err, "not steady")
+    # the message names the command's flag, not the Python argument (issue 10)
+    assert_one_error_line(err, "not steady", "--allow-unsteady")
+    assert "require_steady" not in err
     rc, out, _ = run(capsys, "metrics", p, "--step-time", "0.4", "--allow-unsteady", "--json")
     assert rc == 0 and json.loads(out)["steady"] is False
+
+
+def test_a_slowly_drifting_record_is_refused(tmp_path, capsys):
+    """Issue 10: a drift that would move %E_ss by 0.01 points is caught.  The flows
+    settle inside the band (so the band test alone passes) but QL1 keeps creeping by
+    0.01 % of Qs over the 0.6 s after the step: %E_ss (Eq. 8, both branches) moves by
+    0.02 points over the record, so the projected drift (steadiness.py) is 0.02 points,
+    four times DRIFT_TOL: refused naming --allow-unsteady, accepted with the flag."""
+    t, q1, q2 = response()
+    creep = 1e-4 * QS * np.clip(t - 0.4, 0.0, None) / 0.6
+    p = write(tmp_path / "creep.csv", t, q1 + creep, q2 - creep)
+    rc, _, err = run(capsys, "metrics", p, "--step-time", "0.4")
+    assert rc == 2
+    assert_one_error_line(err, "not steady", "drifts", "--allow-unsteady")
+    rc, out, _ = run(capsys, "metrics", p, "--step-time", "0.4", "--allow-unsteady", "--json")
+    d = json.loads(out)
+    assert rc == 0 and d["steady"] is False
+    assert d["steadiness"]["ess_drift"] == pytest.approx(0.02, rel=1e-6)
 
 
 # ---------------------------------------------------------------------------------------

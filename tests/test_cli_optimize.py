@@ -22,6 +22,7 @@ from flowdivider.studies.objectives import DEFAULT_BOUNDS
     (["--form", "weird"], "form"),
     (["--goal", "nosuch=1"], "nosuch"),
     (["--resume"], "--out"),
+    (["--temperature", "200", "--budget", "4", "--no-progress"], "temperature"),
     (["--scheduler", "tcp://127.0.0.1:9", "--budget", "4", "--no-progress"], "scheduler"),
 ])
 def test_bad_options_exit_2_with_one_error_line(argv, needle, capsys, tmp_path):
@@ -50,6 +51,19 @@ def test_short_optimisation_improves_on_the_table3_start(capsys, tmp_path):
     assert (out / "convergence.png").stat().st_size > 1000
     for key in ("best", "objectives", "lambda", "max_abs_lambda", "evaluations"):
         assert key in d
+    assert d["config"]["temperature"] == 40.0      # the default oil temperature
+
+
+def test_optimize_temperature_reaches_the_config(capsys, tmp_path):
+    """``--temperature`` is the oil temperature of every evaluation and part of the
+    run's configuration (JSON ``config.temperature`` and the text header)."""
+    code = main(["optimize", "--algorithm", "complex", "--params", "r", "--budget", "4",
+                 "--workers", "1", "--temperature", "80", "--out", str(tmp_path / "run"),
+                 "--no-progress"])
+    assert code == 0
+    assert "oil 80 degC" in capsys.readouterr().out
+    stored = json.loads((tmp_path / "run" / "valve_optimization.json").read_text())
+    assert stored["config"]["temperature"] == 80.0
 
 
 @pytest.mark.slow

@@ -98,3 +98,54 @@ def test_simulated_timeseries_round_trips_through_metrics(tmp_path, capsys):
     rec = json.loads(capsys.readouterr().out)
     for k in ("ess_percent", "ecu", "ecuss", "ecudy", "settling_time"):
         assert rec[k] == pytest.approx(sim[k], rel=1e-5, abs=1e-12), k
+
+
+def test_t_end_fixes_the_record_and_an_unsteady_one_says_so(capsys):
+    """Issue 10: --t-end fixes the record.  Table 4 row 1 cut at 3 s is still sliding
+    (tests/test_steadiness.py), so the text has a NOT STEADY line that names --t-end and
+    the JSON has metrics.steady false; without --t-end the run ends when steady."""
+    argv = ["simulate", "--scenario", "rig", "--dp-fixed", "154e3", "--dp-l", "1630e3"]
+    assert main([*argv, "--t-end", "3"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    bad = [ln for ln in lines if ln.startswith("NOT STEADY")]
+    assert len(bad) == 1 and "--t-end" in bad[0] and "spool still moves" in bad[0]
+    assert main([*argv, "--t-end", "3", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["metrics"]["steady"] is False and d["steadiness"]["steady"] is False
+    assert d["record"] == {"t_end": 3.0, "fixed": True, "limit": 3.0}
+    assert d["scenario_options"]["t_end"] == 3.0
+    assert main([*argv, "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["metrics"]["steady"] is True and d["record"]["t_end"] > 3.0
+    assert d["record"]["fixed"] is False
+
+
+def test_temperature_is_a_condition_of_the_run(capsys):
+    """--temperature C reaches the scenario (degC) and never re-sizes the design: the
+    initial load pressures stay at 10 MPa (the orifices are sized per run for that) and
+    the library call with the same scenario option gives the same metrics."""
+    import flowdivider as fd
+
+    assert main(["simulate", "--temperature", "80", "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["scenario_options"]["temperature"] == 80.0
+    ref = fd.simulate(None, fd.standard_test(temperature=80.0)).metrics
+    assert d["metrics"]["ess_percent"] == pytest.approx(ref["ess_percent"], rel=1e-12)
+    assert main(["simulate", "--temperature", "500"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error:") and "temperature" in err[0]
+
+
+def test_eq7_shown_only_at_50_50_or_labelled(capsys):
+    """Eq. 7 is the conventional (50:50) divider's error: at phi_frac 0.5 its line is
+    "%E_ss conventional (Eq. 7)"; at 0.3 it is labelled as the 50:50 error, not an
+    error at this ratio; --json keeps the key in both cases."""
+    assert main(["simulate", "--t-end", "1"]) == 0
+    text = capsys.readouterr().out
+    assert "%E_ss conventional (Eq. 7)" in text
+    assert main(["simulate", "--phi-frac", "0.3", "--t-end", "1"]) == 0
+    text = capsys.readouterr().out
+    assert "%E_ss conventional (Eq. 7)" not in text
+    assert "conventional 50:50" in text and "not an error at this ratio" in text
+    assert main(["simulate", "--phi-frac", "0.3", "--t-end", "1", "--json"]) == 0
+    assert "ess_conventional_percent" in json.loads(capsys.readouterr().out)["metrics"]

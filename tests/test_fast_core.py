@@ -323,6 +323,30 @@ def _scipy_reference(s, method):
     return Y
 
 
+def _random_model_points(seed: int, n: int):
+    """``n`` random ``(y, p, u)``: every parameter of Table 3 scaled by 0.7-1.3, the
+    effects switched on and off at random, states over the stroke and 0-25 MPa, the
+    bristle over its presliding range, inputs around the nominal point."""
+    rng = np.random.default_rng(seed)
+    d = ValveDesign()
+    s = sizing.size_design(d)
+    p0 = model.build_params(d, sizing=s)
+    flags = [model.P_ON_FLOW, model.P_ON_FRIC, model.P_ON_LEAK, model.P_ON_DAMP,
+             model.P_ON_STOPS]
+    for _ in range(n):
+        p = p0 * rng.uniform(0.7, 1.3, p0.size)
+        p[flags] = rng.integers(0, 2, len(flags))
+        y = np.empty(model.N_STATES)
+        y[model.S_X] = rng.uniform(-1.3, 1.3) * d.x_stop
+        y[model.S_V] = rng.uniform(-0.05, 0.05)
+        y[model.S_PS:model.S_Z] = rng.uniform(0.0, 25e6, 9)
+        y[model.S_Z] = rng.uniform(-2.0, 2.0) * d.F_s / d.sigma0  # presliding range
+        u = np.array([rng.uniform(2e-4, 2e-3), rng.uniform(0.0, 1.0),
+                      s.A_L * rng.uniform(0.5, 2.0), s.A_L * rng.uniform(0.5, 2.0),
+                      rng.uniform(0.0, 5e6), rng.uniform(0.0, 5e6)])
+        yield y, p, u
+
+
 def test_compiled_rhs_equals_python_rhs():
     """The fast backend's right-hand side is ``model.model_eval`` compiled: the same numbers.
 
@@ -332,23 +356,8 @@ def test_compiled_rhs_equals_python_rhs():
     numpy's scalar functions), so 1e-12 relative to the largest term of each equation
     (|dy| where no cancellation, else its flow-or-force scale) is ample.
     """
-    rng = np.random.default_rng(2024)
-    d = ValveDesign()
-    s = sizing.size_design(d)
-    p0 = model.build_params(d, sizing=s)
-    flags = [model.P_ON_FLOW, model.P_ON_FRIC, model.P_ON_LEAK, model.P_ON_DAMP,
-             model.P_ON_STOPS]
     worst = 0.0
-    for _ in range(300):
-        p = p0 * rng.uniform(0.7, 1.3, p0.size)
-        p[flags] = rng.integers(0, 2, len(flags))
-        y = np.empty(model.N_STATES)
-        y[model.S_X] = rng.uniform(-1.3, 1.3) * d.x_stop
-        y[model.S_V] = rng.uniform(-0.05, 0.05)
-        y[model.S_PS:] = rng.uniform(0.0, 25e6, 9)
-        u = np.array([rng.uniform(2e-4, 2e-3), rng.uniform(0.0, 1.0),
-                      s.A_L * rng.uniform(0.5, 2.0), s.A_L * rng.uniform(0.5, 2.0),
-                      rng.uniform(0.0, 5e6), rng.uniform(0.0, 5e6)])
+    for y, p, u in _random_model_points(2024, 300):
         ref = model.rhs(y, p, u)
         got = fast.rhs_compiled(y, p, u)
         # scale of each equation: beta/V * Qs for pressures, |dy| otherwise
@@ -448,29 +457,23 @@ def test_inputs_at_takes_right_values_at_jumps(standard):
     np.testing.assert_allclose(_outputs.inputs_at(segs, sig, t), want, rtol=1e-14, atol=0)
 
 
-def test_unresolved_unstable_mode_is_damped_unless_h_max_resolves_it():
-    """A documented limitation, shown: in the creep phase after the step (~0.57-0.75 s)
-    Stribeck friction makes the spool mode of the nominal design unstable (Jacobian
-    eigenvalues ~ +2e3 +- 3e4j 1/s, ~4.7 kHz).  With its large default steps the
-    L-stable Rodas4 damps that mode (its stability function is small far out in the
-    right half-plane too), so no oscillation appears; capping the step below the
-    mode's period (``h_max``) resolves it and the small oscillation grows.  Either way
-    the load flows agree to 0.01 % of Qs (the oscillation is in v, ~1e-3 m/s).
-    The default design has no Stribeck decay (F_c = F_s) for exactly this reason; the
-    test uses F_c = 5 N below F_s = 8 N.
+def test_stribeck_decay_hides_no_unresolved_limit_cycle():
+    """With the old tanh friction law a Stribeck decay (F_c < F_s) made the creeping
+    spool's hydraulic-spring mode locally unstable; L-stable Rodas4 steps damped that
+    micro limit cycle and capping the step (h_max) resolved it (0.1: a 1e-3 m/s
+    oscillation).  The LuGre law (docs/model.md 2.6) holds a slow spool stuck instead of
+    creeping, so the creep phase the oscillation lived in is gone: resolving the 4.7 kHz
+    mode with h_max = 30 us (100x more steps) must change neither the spool speed
+    (< 1e-5 m/s, 1 % of the old oscillation) nor the load flows (< 1e-5 Q_s).
     """
-    s = _standard_setup(ValveDesign().with_values(F_c=5.0))
+    s = _standard_setup(ValveDesign().with_values(F_c=2.0))  # F_s = 4 N: a Stribeck decay
     smooth = fast.run_fast(s["y0"], s["p"], s["segs"], s["t_out"])
     resolved = fast.run_fast(s["y0"], s["p"], s["segs"], s["t_out"], h_max=3e-5)
     assert smooth.status == 0 and resolved.status == 0
-    creep = (s["t_out"] > 0.6) & (s["t_out"] < 0.75)
-    v_smooth = smooth.Y[creep, model.S_V]
-    v_res = resolved.Y[creep, model.S_V]
-    assert np.all(np.diff(v_smooth) < 0)  # smooth deceleration
-    assert np.abs(v_res - v_smooth).max() > 1e-4  # an oscillation of ~1e-3 m/s
+    assert resolved.n_steps > 10 * smooth.n_steps  # the cap really resolved the mode
+    assert np.abs(resolved.Y[:, model.S_V] - smooth.Y[:, model.S_V]).max() < 1e-5
     dq = np.abs(_load_flows(smooth.Y, s["p"], s["U"]) - _load_flows(resolved.Y, s["p"], s["U"]))
-    assert dq.max() < 1e-4 * 1e-3
-    assert resolved.n_steps > 10 * smooth.n_steps
+    assert dq.max() < 1e-5 * 1e-3
 
 
 def _variants(standard):
@@ -617,7 +620,52 @@ def test_batch_records_failures_without_raising(standard):
     with pytest.raises(ParameterError):
         fast.run_fast_batch(Y0, P, segs, s["t_out"])
     Y0[1, model.S_PS] = 1e300  # finite but absurd: the model overflows
+    Y0[1, model.S_V] = 1e300
     b = fast.run_fast_batch(Y0, P, segs, s["t_out"], parallel=True)
     assert b.status[0] == 0 and b.status[2] == 0
     assert b.status[1] != 0 and "t = " in b.messages[1]
     assert np.isfinite(b.Y[0]).all() and np.isfinite(b.Y[2]).all()
+
+
+# ---- the Jacobian from the model's sparsity (column groups)
+def test_jacobian_pattern_covers_every_nonzero_of_the_model():
+    """model.JAC_PATTERN, read off the equations, must contain every entry a forward
+    difference finds nonzero, at random states, inputs and parameters (with each effect
+    on or off): the grouped Jacobian would otherwise drop a real coupling."""
+    found = np.zeros((model.N_STATES, model.N_STATES), dtype=bool)
+    for y, p, u in _random_model_points(7, 100):
+        f0 = model.rhs(y, p, u)
+        for j in range(model.N_STATES):
+            yy = y.copy()
+            yy[j] += 1e-6 * max(abs(y[j]), model.STATE_SCALE[j])
+            found[:, j] |= model.rhs(yy, p, u) != f0
+    assert not np.any(found & ~model.JAC_PATTERN), np.argwhere(found & ~model.JAC_PATTERN)
+    # and the pattern is not padded: every structural entry shows up somewhere
+    assert np.all(found[model.JAC_PATTERN])
+
+
+def test_column_groups_share_no_row_and_cover_every_column():
+    groups, mask = rodas4.column_groups(model.JAC_PATTERN)
+    cols = groups[groups >= 0]
+    assert sorted(cols.tolist()) == list(range(model.N_STATES))
+    for g in groups:
+        g = g[g >= 0]
+        rows = mask[:, g].sum(axis=1)
+        assert rows.max() <= 1  # no two columns of a group touch the same derivative
+    # 9 differences instead of 12 for the valve (x | v, Pc1, Pc2 | Ps, z | one each)
+    assert len(groups) == 9
+
+
+def test_grouped_jacobian_integrates_bitwise_like_the_dense_one():
+    """Columns of a group share no row, so each entry of the grouped difference is the
+    very number the column's own difference gives: the same run, step for step."""
+    dense = rodas4.make_integrator(fast.model_rhs, model.N_STATES, model.N_INPUTS,
+                                   model.N_OUTPUTS, key=fast.VALVE_KEY, name="dense model")
+    s = _standard_setup(ValveDesign())
+    a = rodas4.integrate(fast.MODEL_INTEGRATOR, s["y0"], s["p"], s["segs"], s["t_out"],
+                         atol=fast.DEFAULT_ATOL, jscale=model.STATE_SCALE)
+    b = rodas4.integrate(dense, s["y0"], s["p"], s["segs"], s["t_out"],
+                         atol=fast.DEFAULT_ATOL, jscale=model.STATE_SCALE)
+    assert a.n_steps == b.n_steps and a.n_rejected == b.n_rejected
+    assert np.array_equal(a.Y, b.Y)
+    assert a.n_fev < b.n_fev  # fewer model calls for the same matrices

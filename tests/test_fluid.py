@@ -76,3 +76,40 @@ def test_bad_oil_refused(kwargs, name):
 def test_temperature_outside_range_refused(t):
     with pytest.raises(ParameterError, match="temperature_c"):
         HydraulicOil().kinematic_viscosity(t)
+
+
+# ---- density and bulk modulus with temperature (issue 10: temperature is a condition of a run)
+def test_density_follows_the_thermal_expansion_line():
+    # rho(T) = rho40 / (1 + alpha (T - 40)): hand values for alpha = 7e-4 1/K, rho40 = 870.
+    oil = HydraulicOil()
+    assert oil.density(40.0) == pytest.approx(870.0, rel=1e-12)
+    assert oil.density(80.0) == pytest.approx(870.0 / 1.028, rel=1e-12)
+    assert oil.density(0.0) == pytest.approx(870.0 / 0.972, rel=1e-12)
+
+
+def test_bulk_modulus_falls_with_temperature_and_is_floored():
+    oil = HydraulicOil()
+    assert oil.bulk_modulus(40.0) == pytest.approx(1.0e9, rel=1e-12)
+    assert oil.bulk_modulus(80.0) == pytest.approx(1.0e9 * (1 - 4e-3 * 40), rel=1e-12)
+    assert oil.bulk_modulus(200.0) == pytest.approx(1.0e9 * (1 - 4e-3 * 160), rel=1e-12)
+    steep = HydraulicOil(beta_T=1e-2)  # 1 - 0.01 x 160 < 0.2: the 20 % floor holds
+    assert steep.bulk_modulus(200.0) == pytest.approx(0.2e9, rel=1e-12)
+
+
+def test_factors_are_one_at_the_rated_temperature_and_monotone():
+    oil = HydraulicOil()
+    assert oil.factors(40.0) == pytest.approx((1.0, 1.0, 1.0), rel=1e-12)
+    cold, hot = oil.factors(0.0), oil.factors(80.0)
+    # colder oil is denser, far more viscous and stiffer; hotter the reverse
+    assert cold[0] > 1.0 > hot[0]
+    assert cold[1] > 5.0 and hot[1] < 0.5  # VG 32: ~10x at 0 degC, ~0.27x at 80 degC
+    assert cold[2] > 1.0 > hot[2]
+    # the dynamic viscosity uses the density at that temperature: mu = rho(T) nu(T)
+    assert oil.dynamic_viscosity(80.0) == pytest.approx(
+        oil.density(80.0) * oil.kinematic_viscosity(80.0), rel=1e-12)
+
+
+@pytest.mark.parametrize("name,value", [("alpha_T", -1e-4), ("beta_T", 0.5)])
+def test_bad_temperature_coefficients_are_refused(name, value):
+    with pytest.raises(ParameterError, match=name):
+        HydraulicOil(**{name: value})

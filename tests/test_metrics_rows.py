@@ -206,9 +206,13 @@ def _poison_solver(monkeypatch, bad: int):
     from flowdivider.simulation import fast
 
     real = fast.run_fast_batch
+    calls = []
 
     def run(*args, **kw):
         b = real(*args, **kw)
+        calls.append(1)
+        if len(calls) > 1:  # only the chunk's first integration fails: the later calls
+            return b        # continue the other designs' records until steady
         status, msgs = b.status.copy(), list(b.messages)
         status[bad], msgs[bad] = 2, "too many steps (max_steps = 1) at t = 0.1 s"
         return dataclasses.replace(b, status=status, messages=msgs)

@@ -20,10 +20,12 @@ from flowdivider.physics import (
     flow_force,
     friction_force,
     groove_conductance,
+    groove_reynolds,
     notch_area,
     notch_area_fraction,
     notch_opening_fraction,
     orifice_flow,
+    resistive_flow,
     smooth_abs,
     smooth_ramp,
     smooth_step,
@@ -171,6 +173,65 @@ def test_square_duct_textbook_value_shows_validity_limit():
     exact = a**4 / (12.0 * 1.0 * 1.0) * _rect_duct_exact_factor(a, a)
     assert exact / a**4 == pytest.approx(0.0351, rel=2e-3)
     assert groove_conductance(a, a * (1 - 1e-12), 1.0, 1.0) < 0.9 * exact
+
+
+# ------------------------------------------------------- groove with entrance losses
+def test_resistive_flow_is_the_quadratic_root():
+    # dp = R Q + k Q|Q| with R = 1e12 Pa s/m^3, k = 1e18 Pa s^2/m^6, dp = 3 MPa, by hand:
+    # Q = (-R + sqrt(R^2 + 4 k dp)) / (2k) = (sqrt(13) - 1) 1e12 / 2e18 = 1.3027756e-6
+    # (check: R Q = 1.30278 MPa, k Q^2 = 1.69722 MPa, sum 3 MPa)
+    q = resistive_flow(3e6, 1e12, 1e18)
+    assert q == pytest.approx((math.sqrt(13.0) - 1.0) * 1e12 / 2e18, rel=1e-12)
+    assert q == pytest.approx(1.3027756e-6, rel=1e-7)
+    assert resistive_flow(-3e6, 1e12, 1e18) == pytest.approx(-q, rel=1e-15)  # odd in dp
+
+
+def test_resistive_flow_limits():
+    # laminar limit k -> 0: Q = dp/R exactly at k = 0, and Q = dp/R (1 - k dp/R^2 + ...)
+    # for small k: 1e-6 relative at k dp/R^2 = 1e-6
+    assert resistive_flow(1e6, 1e12, 0.0) == 1e6 / 1e12
+    assert resistive_flow(1e6, 1e12, 1e12) == pytest.approx(1e-6 * (1 - 1e-6), rel=1e-11)
+    # turbulent limit R -> 0: Q = sqrt(dp/k) (the orifice law): 1e-6 m^3/s
+    assert resistive_flow(1e6, 0.0, 1e18) == pytest.approx(1e-6, rel=1e-12)
+    assert resistive_flow(0.0, 1e12, 1e18) == 0.0
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.floats(min_value=-3e7, max_value=3e7), st.floats(min_value=1e9, max_value=1e14),
+       st.floats(min_value=0.0, max_value=1e19))
+def test_resistive_flow_satisfies_its_equation(dp, R, k):
+    q = resistive_flow(dp, R, k)
+    assert R * q + k * q * abs(q) == pytest.approx(dp, rel=1e-10, abs=1e-6)
+
+
+def test_groove_reynolds_hand_values():
+    # Table 3 groove b x h = 1.35 x 0.25 mm: A = 3.375e-7 m^2, D_h = 2bh/(b + h)
+    # = 4.21875e-4 m; Q = 1e-6 m^3/s, rho 870, mu 0.03: Re = 870 (Q/A) D_h / mu
+    # = 870 x 1250 x 1e-6 / 0.03 = 36.25
+    assert groove_reynolds(1e-6, 1.35e-3, 0.25e-3, 870.0, 0.03) == pytest.approx(36.25,
+                                                                                rel=1e-12)
+    assert groove_reynolds(-1e-6, 1.35e-3, 0.25e-3, 870.0, 0.03) == pytest.approx(36.25)
+    # parallel plates (h << b): D_h -> 2h, Re -> 2 rho Q / (b mu); 1e-4 relative at h/b 1e-4
+    assert groove_reynolds(1e-6, 1.0, 1e-4, 870.0, 0.03) == pytest.approx(
+        2 * 870.0 * 1e-6 / (1.0 * 0.03), rel=2e-4)
+
+
+def test_groove_regime_fractions_and_table3_loss_coefficient():
+    # velocity head rho/2 (Q/A)^2 at Q = 1e-6 m^3/s: 435 x 2.962963^2 = 3818.9 Pa, over a
+    # 0.1 MPa drop 0.038189; the Table 3 entrance loss k = K rho / (2 A^2) with K = 1.5
+    # (design K_groove): 1.5 x 870 / (2 x 3.375e-7^2) = 5.7284e15 Pa s^2/m^6, i.e. 1.5
+    # velocity heads
+    from flowdivider.design import ValveDesign
+    from flowdivider.model import P_KG, build_params
+    from flowdivider.physics.groove import groove_regime
+
+    k = build_params(ValveDesign())[P_KG]
+    assert k == pytest.approx(1.5 * 870.0 / (2 * 3.375e-7**2), rel=1e-12)
+    assert k == pytest.approx(5.7284e15, rel=1e-4)
+    re, head, loss = groove_regime(1e-6, 1e5, 1.35e-3, 0.25e-3, 870.0, 0.03, k)
+    assert re == pytest.approx(36.25, rel=1e-12)
+    assert head == pytest.approx(0.038189, rel=1e-4)
+    assert loss == pytest.approx(1.5 * head, rel=1e-12)
 
 
 # ----------------------------------------------------------------------------- leakage

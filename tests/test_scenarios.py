@@ -135,7 +135,7 @@ def test_standard_load_orifices_sized_for_10_MPa_and_stepped_to_15_MPa():
     assert a10 == pytest.approx(5.406e-6, rel=1e-3)  # 0.5 L/s at 10 MPa, Cd 0.61, 870 kg/m^3
     assert prep.u0[m.U_AL1] == pytest.approx(a10, rel=ROUNDOFF)
     assert prep.u0[m.U_AL2] == pytest.approx(a10, rel=ROUNDOFF)
-    assert [(s.t0, s.t1) for s in prep.segs] == [(0.0, 0.4), (0.4, 1.0)]
+    assert [(s.t0, s.t1) for s in prep.segs] == [(0.0, 0.4), (0.4, 2.0)]
     after = prep.segs[1].U[0]
     assert after[m.U_AL1] == pytest.approx(a15, rel=ROUNDOFF)
     assert after[m.U_AL2] == pytest.approx(a10, rel=ROUNDOFF)
@@ -199,11 +199,17 @@ def test_ratio_step_rotates_the_spool_and_holds_the_loads():
 def test_output_grid_joins_coarse_and_fine_samples_without_near_duplicates():
     sc = standard_test()
     t = sc.prepare(TABLE3).t_out
-    assert t[0] == 0.0 and t[-1] == 1.0
+    assert t[0] == 0.0 and t[-1] == sc.t_end == 2.0  # the first record (extended if unsteady)
     assert np.min(np.diff(t)) > 1e-9
     fine = t[(t >= 0.4) & (t <= 0.42)]
     assert np.allclose(np.diff(fine), 5e-5)  # dt_fine over fine_span after the step
-    t[:] = -1.0  # a fresh array each time: mutating one does not touch the next
+    mid = t[(t >= 0.42) & (t <= 0.4 + sc.late_span)]
+    assert np.allclose(np.diff(mid), sc.dt_out)  # dt_out over late_span (t_cum inside)
+    late = t[t >= 0.4 + sc.late_span]
+    assert np.allclose(np.diff(late), 10 * sc.dt_out)  # dt_late after it
+    assert np.allclose(np.diff(t[t <= 0.4]), 10 * sc.dt_out)  # and before the step
+    with pytest.raises(ValueError):  # shared by every run: read-only, so none can alter it
+        t[:] = -1.0
     assert sc.prepare(TABLE3).t_out[0] == 0.0
 
 
@@ -287,7 +293,7 @@ def test_get_scenario_by_name():
     (standard_test, {"Qs": -1e-3}, "Qs"),
     (standard_test, {"PL1_after": 0.0}, "PL1_after"),
     (standard_test, {"t_end": math.nan}, "t_end"),
-    (standard_test, {"step_time": 1.0}, "step_time"),
+    (standard_test, {"step_time": 2.0}, "step_time"),
     (rig_test, {"dP_L": 6e6}, "dP_L"),
     (rig_test, {"dP_fixed": 0.0}, "dP_fixed"),
     (rig_test, {"tau_load": 0.0}, "tau_load"),

@@ -443,10 +443,22 @@ def test_valve_oat_physical_signs():
     h = house_of_quality(parameters=("dPt", "PoPt"), backend="scipy", workers=1)
     # the drop in the loaded branch is a part of dPt: it grows about in proportion
     assert 0.5 < h.sensitivity("pressure_loss", "dPt") < 1.5
-    # a larger share of the drop across the fixed orifices gives the pilot a stronger
-    # signal: smaller steady-state error (the paper's Table 4 trend with dP_fixed)
-    assert h.sensitivity("steady_state_error", "PoPt") < 0
     assert h.failures == () and h.n_evaluations == 5
+    assert np.isfinite(h.sensitivity("steady_state_error", "PoPt"))
+
+
+def test_larger_fixed_orifice_share_narrows_the_friction_dead_band():
+    # A larger share of the drop across the fixed orifices gives the pilot a stronger
+    # signal per unit flow error, so the same breakaway force holds a smaller error: the
+    # dead band shrinks (the paper's Table 4 trend with dP_fixed).  Since 0.2 (LuGre
+    # friction, docs/model.md 2.6) the standard test's simulated %E_ss is where the
+    # spool stopped INSIDE that band after the transient's overshoot; it is not monotone
+    # in PoPt (measured 0.036 / 0.059 / 0.071 % at PoPt 0.7 / 0.886 / 0.95, inside bands
+    # of +-0.130 / 0.102 / 0.096 %), so the House of Quality's sign for it is not pinned.
+    from flowdivider.deadband import steady_state
+
+    half = [steady_state(ValveDesign(PoPt=v)).stick_band_percent[1] for v in (0.7, 0.886, 0.95)]
+    assert half[0] > half[1] > half[2] > 0
 
 
 def test_valve_design_validation_is_a_reported_failure():

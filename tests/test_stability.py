@@ -13,11 +13,16 @@ The designs:
   with ``k_h = 2 beta A_e^2 / V_b0`` (the end chambers' hydraulic spring) and ``k_p``
   the pilot's static position stiffness ``A_e |d(P_b1 - P_b2)/dx|``; Routh says it is
   stable iff ``k_h > k_p``.  Viscous damping ``B`` and friction add margin.  So: no
-  friction (``F_c = F_s = 0``), next to no viscous film damping (``L_lands = 10 um``),
+  friction (``F_c = F_s = 0`` on the lands and ``F_seal = 0`` in the shaft's glands, which
+  with LuGre friction would otherwise hold the spool), next to no viscous film damping
+  (``L_lands = 10 um``),
   soft end chambers (``V_b0 = 0.3 L``, e.g. end caps piped to remote volumes), a
   high-gain pilot (``dPt = 15 MPa`` with ``PoPt = 0.6``: large drops across both
   orifices) and a deeper bridge groove (``h_g = 0.5 mm``: a faster pilot, hence a
   faster-growing oscillation).
+
+The end areas are net of the rotation shaft (``shaft_ends = 2``: through both end caps,
+``A_e' = pi (r^2 - d_shaft^2/4)`` on each end, :func:`_end_areas`).
 """
 
 from __future__ import annotations
@@ -31,7 +36,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from flowdivider import model as m
-from flowdivider.analysis.friction_linear import friction_slope
+from flowdivider.analysis.friction_linear import (
+    FRICTION_CHOICES,
+    bristle_restriction,
+    sliding_friction_slope,
+)
 from flowdivider.analysis.linearization import (
     linearize_state,
     operating_point,
@@ -50,14 +59,33 @@ from flowdivider.analysis.stability import (
 from flowdivider.cli.main import main
 from flowdivider.design import ValveDesign
 from flowdivider.errors import ParameterError
-from flowdivider.physics import friction_force
+from flowdivider.physics import stribeck_level
 from flowdivider.scenarios import rig_test, standard_test
 from flowdivider.simulation import simulate
 from flowdivider.steady import static_equilibrium
 
-UNSTABLE_SET = {"F_c": 0.0, "F_s": 0.0, "L_lands": 1e-5, "V_b0": 3e-4, "dPt": 15e6,
+UNSTABLE_SET = {"F_c": 0.0, "F_s": 0.0, "F_seal": 0.0, "L_lands": 1e-5, "V_b0": 3e-4, "dPt": 15e6,
                 "PoPt": 0.6, "h_g": 0.5e-3}
 UNSTABLE = ValveDesign.paper_optimum().with_values(**UNSTABLE_SET)
+
+
+def _end_areas(p) -> tuple[float, float]:
+    """The end areas [m^2] the model uses, net of the shaft: ``A_e1, A_e2``."""
+    return float(p[m.P_AE1]), float(p[m.P_AE2])
+
+
+def _hydraulic_spring(lin) -> float:
+    r"""The end chambers' hydraulic spring [N/m] at the linearised spool position.
+
+    .. math::  k_h = \beta \left(\frac{A_{e1}^2}{V_{b1}} + \frac{A_{e2}^2}{V_{b2}}\right),
+               \quad V_{b1,2} = V_{b0} \pm A_{e1,2}\, x
+
+    (Merritt 1967, sec. 3.6: a piston between two trapped volumes; ``2 beta A_e^2/V_b0``
+    at the centre with equal ends).
+    """
+    p, x = lin.p, lin.y0[m.S_X]
+    a1, a2 = _end_areas(p)
+    return p[m.P_BETA] * (a1**2 / (p[m.P_VB0] + a1 * x) + a2**2 / (p[m.P_VB0] - a2 * x))
 
 
 @pytest.fixture(scope="module")
@@ -67,7 +95,9 @@ def table3():
 
 @pytest.fixture(scope="module")
 def unstable():
-    return stability(UNSTABLE)
+    # "no friction" as the effect switch: the LuGre model with F_c = F_s = F_seal = 0
+    # (g = 0) would hold the spool on its presliding spring in the simulations below
+    return stability(UNSTABLE, effects=m.Effects(friction=False))
 
 
 # ------------------------------------------------------------------ the Table 3 design
@@ -90,12 +120,16 @@ def test_table3_spool_mode_is_the_hydraulic_spring(table3):
 
     The hydraulic natural frequency of a mass between two trapped oil volumes
     (Merritt 1967, ch. 3: ``w_h = sqrt(4 beta A^2 / (V_t m))`` with the total volume
-    ``V_t = 2 V_b0``): ``w_h = sqrt(2 beta A_e^2 / (V_b0 m))``.  The flow-force
-    stiffness (~1.5e4 N/m) is 5e-5 of the hydraulic spring (3.1e8 N/m), so 1 % is ample.
+    ``V_t = 2 V_b0``): ``w_h = sqrt(k_h / m)`` (:func:`_hydraulic_spring`, the end areas
+    net of the shaft, 2.8e8 N/m).  The flow-force stiffness (~1.5e4 N/m) is 5e-5 of
+    the hydraulic spring, so 1 % is ample.  The spool slides (default treatment): the
+    LuGre bristle is at saturation and adds no stiffness, the state list has no ``z``.
     """
     d = ValveDesign.paper_optimum()
-    A_e = math.pi * d.r**2
-    w_h = math.sqrt(2 * d.beta * A_e**2 / (d.V_b0 * d.mass))
+    lin = table3.linearization
+    w_h = math.sqrt(_hydraulic_spring(lin) / d.mass)
+    assert _end_areas(lin.p)[0] == pytest.approx(math.pi * (d.r**2 - d.d_shaft**2 / 4))
+    assert "z" not in lin.state_names and lin.friction_stiffness == 0.0
     osc = table3.eigenvalues[table3.eigenvalues.imag > 0]
     assert osc.size == 1
     assert abs(osc[0]) == pytest.approx(w_h, rel=0.01)
@@ -103,41 +137,170 @@ def test_table3_spool_mode_is_the_hydraulic_spring(table3):
 
 
 def test_load_lags_dropped_consistently(table3):
-    """The Pc lags are block-triangular: their eigenvalues are -1/tau_load exactly."""
+    """The Pc lags are block-triangular: their eigenvalues are -1/tau_load exactly.
+    The sliding Jacobian is taken with the friction off, so the bristle ``z`` of the
+    12-state model is decoupled (zero row and column): its eigenvalue is 0, dropped
+    with it."""
     lin = table3.linearization
     full = np.sort_complex(np.linalg.eigvals(
         lin.A_full * m.STATE_SCALE[None, :] / m.STATE_SCALE[:, None]))
     tau = lin.p[m.P_TAU]
-    expect = np.sort_complex(np.concatenate([table3.eigenvalues, [-1 / tau, -1 / tau]]))
-    np.testing.assert_allclose(full, expect, rtol=1e-7)
+    expect = np.sort_complex(np.concatenate([table3.eigenvalues, [-1 / tau, -1 / tau, 0]]))
+    np.testing.assert_allclose(full, expect, rtol=1e-7, atol=1e-9 * np.abs(expect).max())
+    assert not np.any(lin.A_full[m.S_Z]) and not np.any(lin.A_full[:, m.S_Z])
     assert lin.A.shape == (9, 9) and lin.state_names == m.STATE_NAMES[:9]
 
 
 def test_friction_treatments():
+    """The three treatments of the LuGre friction (friction_linear's docstring).
+
+    * sliding (default): bristle at saturation, ``z`` dropped, the Stribeck slope (0 at
+      rest) as damping: at an equilibrium exactly the frictionless Jacobian;
+    * stuck: the model's Jacobian at rest with ``z``: presliding spring ``sigma0`` and
+      damper ``sigma1`` (the presliding mode: ``test_stuck_spool_presliding_mode``);
+      "regularised", the old name of "the model's own Jacobian", is its alias;
+    * describing: ``B_eq = 4 F_c' / (pi w X)`` with the Coulomb level of the lands and
+      the two seal glands, ``F_c' = F_c + 2 F_seal`` = 8 N.
+    """
     d = ValveDesign.paper_optimum()
-    sliding = stability(d, friction="sliding")
+    assert FRICTION_CHOICES == ("sliding", "describing", "stuck", "regularised")
+    sliding = stability(d)
+    frictionless = stability(d, effects=m.Effects(friction=False))
+    assert sliding.linearization.friction == "sliding"
+    assert sliding.linearization.friction_damping == 0.0          # dg/dv = 0 at v = 0
+    np.testing.assert_array_equal(sliding.linearization.A, frictionless.linearization.A)
+    stuck = stability(d, friction="stuck")
+    lin = stuck.linearization
+    assert lin.state_names == m.STATE_NAMES[:9] + ("z",) and lin.A.shape == (10, 10)
+    assert lin.friction_stiffness == d.sigma0 and lin.friction_damping == d.sigma1
+    assert stuck.stable and stuck.routh_hurwitz_stable and stuck.agree
+    assert stuck.eigenvalues.shape == (9,) and lin.neutral_modes == 1
     reg = stability(d, friction="regularised")
-    # regularised: the tanh slope c = F_s/v_eps acts as a viscous damper on the spool
-    # mass (~3e5 N s/m); that overdamped spool has a fast mode -c/m, shifted by the
-    # hydraulic spring by the fraction k_h m / c^2 (~1e-3), and a slow creep mode
-    c = d.F_s / d.v_eps
-    stick = -c / d.mass
-    assert reg.eigenvalues.real.min() == pytest.approx(stick, rel=0.01)
-    assert reg.linearization.friction_damping == pytest.approx(c)
-    # sliding: no such mode, and the hydraulic-spring mode is oscillatory instead
-    assert np.all(np.abs(sliding.eigenvalues - stick) > 0.5 * abs(stick))
-    assert np.any(sliding.eigenvalues.imag != 0)
-    assert reg.stable and reg.agree
-    # describing function: B_eq = 4 F_c / (pi w x_amp) at the final mode frequency
+    assert reg.linearization.friction == "stuck"
+    np.testing.assert_array_equal(reg.eigenvalues, stuck.eigenvalues)
+    # the stuck spool's mode is stiffer and better damped than the sliding one's
+    s_osc = sliding.eigenvalues[sliding.eigenvalues.imag > 0][0]
+    k_osc = stuck.eigenvalues[stuck.eigenvalues.imag > 0][0]
+    assert abs(k_osc) > abs(s_osc) and k_osc.real < s_osc.real
+    # describing function: B_eq = 4 F_c' / (pi w x_amp) at the final mode frequency
     x_amp = 1e-5
     dsc = stability(d, friction="describing", x_amp=x_amp)
     w = dsc.eigenvalues[dsc.eigenvalues.imag > 0].imag.max()
     B_eq = dsc.linearization.friction_damping
-    assert B_eq == pytest.approx(4 * d.F_c / (math.pi * w * x_amp), rel=1e-6)
+    F_c = d.F_c + d.shaft_ends * d.F_seal
+    assert F_c == 8.0
+    assert B_eq == pytest.approx(4 * F_c / (math.pi * w * x_amp), rel=1e-6)
+    assert "z" not in dsc.linearization.state_names
     # extra damping: the spool mode decays faster than with sliding friction
-    s_osc = sliding.eigenvalues[sliding.eigenvalues.imag > 0][0]
     d_osc = dsc.eigenvalues[dsc.eigenvalues.imag > 0][0]
     assert d_osc.real < s_osc.real
+
+
+def test_stuck_spool_presliding_mode(table3):
+    r"""A stuck spool's presliding mode, by hand.
+
+    At rest the LuGre force is ``sigma0 z + sigma1 v`` with ``dz/dt = v``: the spool
+    (mass ``m``) sits on the presliding spring ``sigma0`` in parallel with the end
+    chambers' hydraulic spring ``k_h`` (:func:`_hydraulic_spring`), damped by
+    ``sigma1`` and the film ``B``.  The chambers relax through the bridges at the rate
+    ``a = -dP'_b1/dP_b1`` (their own row of the Jacobian), so their spring is
+    ``k_h s/(s + a)``, and the spool's characteristic equation is
+
+    .. math::  (m s^2 + (B + \sigma_1) s + \sigma_0)(s + a) + k_h s = 0
+
+    (sliding: ``sigma0 = sigma1 = 0``).  To first order in ``a/w`` the mode is at
+    ``|s|^2 = (sigma0 + k_h + (B + sigma1) a)/m``: near ``sqrt((sigma0 + k_h)/m)``, the
+    bristle damper working against the chambers' relaxation adding ``sigma1 a`` (5e6 N/m,
+    as much as ``sigma0``).  Tolerances: the cubic neglects the pilot and the supply
+    chamber (flow-force and pilot stiffness below 1e-2 of ``k_h``, test_pilot_stiffness_
+    criterion): 0.2 % on the complex root (observed 2e-4 for the sliding, 3e-4 for the
+    stuck mode); 2 % against the plain ``sqrt((sigma0 + k_h)/m)`` (the ``sigma1 a`` term
+    is 1.9 % of the stiffness, so the modulus is 0.9 % higher).
+    """
+    d = ValveDesign.paper_optimum()
+    stuck = stability(d, friction="stuck")
+    for res, s0, s1 in ((table3, 0.0, 0.0), (stuck, d.sigma0, d.sigma1)):
+        lin = res.linearization
+        k_h = _hydraulic_spring(lin)
+        a = -lin.A[m.S_PB1, m.S_PB1]
+        B, M = lin.p[m.P_BV], d.mass
+        roots = np.roots([M, B + s1 + M * a, s0 + (B + s1) * a + k_h, s0 * a])
+        want = roots[roots.imag > 0][0]
+        got = res.eigenvalues[res.eigenvalues.imag > 0]
+        assert got.size == 1
+        assert abs(got[0] - want) < 2e-3 * abs(want)
+    w = abs(stuck.eigenvalues[stuck.eigenvalues.imag > 0][0])
+    assert w == pytest.approx(math.sqrt((d.sigma0 + _hydraulic_spring(stuck.linearization))
+                                        / d.mass), rel=0.02)
+    # the sliding linearisation has no bristle state and no presliding spring
+    sl = table3.linearization
+    assert "z" not in sl.state_names and sl.friction_stiffness == 0.0
+    assert sl.A.shape == (9, 9) and sl.neutral_modes == 0
+
+
+def test_stuck_spool_neutral_mode_is_the_stick_band():
+    """With ``dx/dt = dz/dt = v`` at rest the slip ``x - z`` is conserved: the stuck
+    Jacobian has exactly one zero eigenvalue and its other nine are those of the
+    restriction to ``dz = dx`` (bristle_restriction; an invariant-subspace identity,
+    so equal to eigenvalue rounding, 1e-9).  Its right null vector is a neighbouring
+    stuck equilibrium: the spool displaced, the bristle holding the net force, the
+    pressures at rest.  The same at the stick band's edge (a held force ``F_s'`` = 8 N,
+    ``z = -F_s'/sigma0``): to first order the stuck side's linear model is the same
+    presliding spring, so the verdicts hold there too."""
+    d = ValveDesign.paper_optimum()
+    F = d.F_s + d.shaft_ends * d.F_seal
+    for off in (0.0, F, -F):
+        lin = linearize(d, friction="stuck", friction_offset=off)
+        assert lin.y0[m.S_Z] == pytest.approx(-off / d.sigma0, abs=1e-18)
+        ev = np.linalg.eigvals(lin.scaled_A())
+        zero = ev[np.argmin(np.abs(ev))]
+        assert abs(zero) < 1e-9 * np.abs(ev).max()
+        rest = np.sort_complex(np.delete(ev, np.argmin(np.abs(ev))))
+        np.testing.assert_allclose(rest, np.sort_complex(np.linalg.eigvals(
+            lin.scaled_dynamics())), rtol=1e-9)
+        r = stability(lin)
+        assert r.stable and r.agree
+        # the null vector: v = 0, x and z displaced (z by the held force's change)
+        _, vecs = np.linalg.eig(lin.A)
+        nv = np.real(vecs[:, np.argmin(np.abs(np.linalg.eigvals(lin.A)))])
+        assert abs(nv[m.S_V]) < 1e-9 * np.abs(nv).max()
+        assert abs(nv[m.S_X]) > 0 and abs(nv[9]) > 0
+    # a state that is not at rest has no neutral mode to set apart
+    A = np.array([[0.0, 1.0, 0.0], [-1.0, -1.0, -1.0], [0.0, 1.0, -0.5]])
+    assert bristle_restriction(A, 0, 2) is None
+
+
+def test_sliding_friction_slope_is_the_derivative_of_the_stribeck_level():
+    """``sliding_friction_slope`` is d/dv of ``stribeck_level(v) sign(v)`` (central
+    difference with a step 1e-6 v_s: truncation (h/v_s)^2 ~ 1e-12, agreement 1e-6):
+    0 at rest and for ``F_s = F_c``; negative on the falling branch.  The linearisation
+    of a spool sliding at ``v`` adds it as damping on the ``(v, v)`` entry."""
+    F_c, F_s, v_s = 6.0, 9.0, 1e-3
+    assert sliding_friction_slope(0.0, F_c, F_s, v_s) == 0.0
+    assert sliding_friction_slope(0.5 * v_s, F_c, F_c, v_s) == 0.0
+    for v in (0.1 * v_s, 0.7 * v_s, -0.7 * v_s, 3 * v_s):
+        h = 1e-6 * v_s
+        num = (stribeck_level(v + h, F_c, F_s, v_s) - stribeck_level(v - h, F_c, F_s, v_s)
+               ) / (2 * h) * math.copysign(1.0, v)
+        assert sliding_friction_slope(v, F_c, F_s, v_s) == pytest.approx(num, rel=1e-6)
+        assert sliding_friction_slope(v, F_c, F_s, v_s) < 0
+    # in the linearisation of a sliding state (F_s > F_c, v = 0.5 v_s)
+    d = ValveDesign.paper_optimum().with_values(F_s=6.0, v_s=v_s)
+    op = operating_point(d)
+    y = op.y.copy()
+    y[m.S_V] = 0.5 * v_s
+    lin = linearize_state(op.p, y, op.u)
+    p_off = op.p.copy()
+    p_off[m.P_ON_FRIC] = 0.0                       # the same model, friction switched off
+    ref = linearize_state(p_off, y, op.u)
+    assert ref.friction_damping == 0.0
+    # lands 4 -> 6 N, plus the two glands' 2 x 2 N
+    slope = sliding_friction_slope(0.5 * v_s, d.F_c + 4.0, d.F_s + 4.0, v_s)
+    assert slope < 0 and lin.friction_damping == pytest.approx(slope)
+    assert lin.A[m.S_V, m.S_V] == pytest.approx(ref.A[m.S_V, m.S_V] - slope / d.mass,
+                                                rel=1e-9)
+    np.testing.assert_array_equal(np.delete(lin.A.ravel(), m.S_V * 9 + m.S_V),
+                                  np.delete(ref.A.ravel(), m.S_V * 9 + m.S_V))
 
 
 def test_linearize_input_errors():
@@ -166,6 +329,33 @@ def test_to_dict_is_json(table3):
     back = json.loads(text)
     assert back["stable"] is True and back["routh_hurwitz_stable"] is True
     assert len(back["eigenvalues"]) == 9 and all(len(e) == 2 for e in back["eigenvalues"])
+
+
+@pytest.mark.parametrize("friction", ["sliding", "stuck"])
+def test_stability_at_0_40_and_80_degC(friction):
+    """Oil temperature is a condition of the run (build_params): at 0, 40 and 80 degC
+    the design keeps its sizing (fixed orifices, notch opening, end areas identical),
+    the viscous terms scale with the viscosity (laminar groove resistance ``R_g ~ mu``,
+    HydraulicOil.factors), eigenvalues and Routh-Hurwitz agree, and the slowest mode
+    (the pilot positioning the spool through the viscous bridges) gets faster as the
+    oil thins (Walther: mu(0 degC)/mu(40 degC) ~ 9; observed tau 2.9 / 0.29 / 0.087 s
+    sliding, 0.28 / 0.030 / 0.012 s stuck)."""
+    from flowdivider.fluid import DEFAULT_OIL
+
+    d = ValveDesign.paper_optimum()
+    res = {t: stability(d, temperature=t, friction=friction) for t in (0.0, 40.0, 80.0)}
+    p40 = res[40.0].linearization.p
+    for t, r in res.items():
+        assert r.stable and r.routh_hurwitz_stable and r.agree
+        p = r.linearization.p
+        for i in (m.P_AO1, m.P_AO2, m.P_H0, m.P_AE1, m.P_AE2, m.P_RN):
+            assert p[i] == p40[i]
+        assert p[m.P_RG] / p40[m.P_RG] == pytest.approx(DEFAULT_OIL.factors(t)[1], rel=1e-12)
+        assert r.to_dict()["temperature"] == t
+    taus = [res[t].slowest_time_constant for t in (0.0, 40.0, 80.0)]
+    assert taus[0] > taus[1] > taus[2]
+    with pytest.raises(ParameterError, match="temperature"):
+        linearize(d, temperature=150.0)
 
 
 # ------------------------------------------------------------------ a given state
@@ -234,31 +424,48 @@ def test_rig_operating_point_is_linearised_with_the_rig_hardware():
         lags = full[np.argsort(np.abs(full + 1.0 / sc.tau_load))[:2]]
         np.testing.assert_allclose(lags, [-1.0 / sc.tau_load] * 2, rtol=1e-9)
     # the rig does not touch the end chambers: the spool mode is still the hydraulic
-    # spring w_h = sqrt(2 beta A_e^2 / (V_b0 m)) (see the Table 3 test; 1 %)
+    # spring w_h = sqrt(k_h / m) (see the Table 3 test; 1 %)
     r0 = stability(scenario_operating_point(prep).linearize())
     hd = prep.design
-    w_h = math.sqrt(2 * hd.beta * (math.pi * hd.r**2) ** 2 / (hd.V_b0 * hd.mass))
+    assert r0.linearization.p[m.P_VB0] == hd.V_b0
+    w_h = math.sqrt(_hydraulic_spring(r0.linearization) / hd.mass)
     assert abs(r0.eigenvalues[r0.eigenvalues.imag > 0][0]) == pytest.approx(w_h, rel=0.01)
 
 
 def test_final_state_of_a_rig_simulation_is_linearised():
-    """The state a simulation ends in is a given state too.  At the end of the rig
-    test (2.5 s after the step) the spool is held by friction within ~1 um of the
-    frictionless equilibrium and every pressure within ~2 kPa (<= 2e-3 of the state
-    scales): the Jacobian's entries move by the same relative order, so the
-    eigenvalues agree with those at the static equilibrium of the post-step inputs
-    to 1e-2 (observed ~1e-3)."""
+    """The state a simulation ends in is a given state too.  With LuGre friction the
+    rig test's spool, driven slowly toward its new rest point after the step, stops
+    where the held friction reaches breakaway: at the stick band's edge, the static
+    equilibrium holding ``F_s' = F_s + 2 F_seal`` = 8 N (the bristle at
+    ``z = -F_s'/sigma0``), not at the frictionless equilibrium (10 um and 15 kPa away:
+    1e-2 of the state scales; the tanh law this replaced let it creep to within 1 um).
+    The end state matches that edge to 1e-4 of the state scales (observed 1e-5; the
+    bristle to 0.3 %, it saturates dynamically at ``g/sigma0`` up to the ``v_eps``
+    smoothing) and its stuck and sliding linearisations match those at the edge to
+    1e-3 (the Jacobian moves by the same relative order as the state)."""
     d = ValveDesign.paper_optimum()
     sc = rig_test()
     res = simulate(d, sc)
     prep = sc.prepare(d)
-    lin = linearize_state(prep.p, res.Y[-1], res.U[-1], design=prep.design)
-    np.testing.assert_array_equal(lin.y0, res.Y[-1])
-    eq = scenario_operating_point(prep, prep.step_time).linearize()
-    assert np.max(np.abs((lin.y0 - eq.y0) / m.STATE_SCALE)) < 1e-2
-    got, want = stability(lin), stability(eq)
-    assert got.stable and got.agree
-    np.testing.assert_allclose(got.eigenvalues, want.eigenvalues, rtol=1e-2)
+    y_end = res.Y[-1]
+    F = d.F_s + d.shaft_ends * d.F_seal
+    edge = scenario_operating_point(prep, prep.step_time, friction_offset=F)
+    centre = scenario_operating_point(prep, prep.step_time)
+    valve = slice(0, m.S_PB2 + 1)
+    off_edge = np.abs((y_end - edge.y) / m.STATE_SCALE)
+    assert np.max(off_edge[valve]) < 1e-4
+    assert y_end[m.S_Z] == pytest.approx(-F / d.sigma0, rel=3e-3)
+    assert np.max(np.abs((y_end - centre.y) / m.STATE_SCALE)[valve]) > 5e-3
+    for friction in ("sliding", "stuck"):
+        lin = linearize_state(prep.p, y_end, res.U[-1], design=prep.design,
+                              friction=friction)
+        np.testing.assert_array_equal(lin.y0, y_end)
+        got, want = stability(lin), stability(edge.linearize(friction=friction))
+        assert got.stable and got.agree
+        # stuck: still creeping at ~1e-14 m/s, far below the verdict's margin: the
+        # neutral stick-band mode is set apart as at rest
+        assert lin.neutral_modes == (1 if friction == "stuck" else 0)
+        np.testing.assert_allclose(got.eigenvalues, want.eigenvalues, rtol=1e-3)
 
 
 def test_linearize_state_uses_the_given_spool_position():
@@ -289,11 +496,11 @@ def test_linearize_state_input_errors():
     with pytest.raises(ParameterError, match="p must"):
         linearize_state(op.p[:-1], op.y, op.u)
     with pytest.raises(ParameterError, match="y must"):
-        linearize_state(op.p, op.y[:10], op.u)
+        linearize_state(op.p, op.y[:11], op.u)
     with pytest.raises(ParameterError, match="u must"):
         linearize_state(op.p, op.y, op.u[:5])
     with pytest.raises(ParameterError, match="y"):
-        linearize_state(op.p, np.full(11, np.nan), op.u)
+        linearize_state(op.p, np.full(12, np.nan), op.u)
     with pytest.raises(ParameterError, match="friction"):
         linearize_state(op.p, op.y, op.u, friction="coulomb")
 
@@ -318,18 +525,6 @@ def test_damp_second_order_system():
     assert np.array_equal(damp(np.array([0.0, -1.0])).time_constants, [np.inf, 1.0])
     with pytest.raises(ParameterError, match="square"):
         damp(np.zeros((2, 3)))
-
-
-def test_friction_slope_is_the_derivative_of_the_model_friction():
-    """``friction_slope`` is d/dv of physics.friction_force (central difference,
-    step 1e-4 v_eps: agreement 1e-6), with ``F_s/v_eps`` at rest."""
-    d = ValveDesign.paper_optimum()
-    args = (d.F_c, d.F_s, d.v_s, d.v_eps)
-    assert friction_slope(0.0, *args) == pytest.approx(d.F_s / d.v_eps, rel=1e-12)
-    for v in (0.3 * d.v_eps, 2 * d.v_eps, 0.5 * d.v_s, 3 * d.v_s):
-        h = 1e-4 * d.v_eps
-        num = (friction_force(v + h, *args) - friction_force(v - h, *args)) / (2 * h)
-        assert friction_slope(v, *args) == pytest.approx(num, rel=1e-6, abs=1e-9 * d.F_s / d.v_eps)
 
 
 # ------------------------------------------------------------------ Routh-Hurwitz
@@ -462,8 +657,7 @@ def test_unstable_design_by_both(unstable):
     pair = r.eigenvalues[r.eigenvalues.real > 0]
     assert pair.size == 2 and np.all(pair.imag != 0)
     # the growing mode is the spool on its (now soft) end-chamber springs
-    d = UNSTABLE
-    w_h = math.sqrt(2 * d.beta * (math.pi * d.r**2) ** 2 / (d.V_b0 * d.mass))
+    w_h = math.sqrt(_hydraulic_spring(r.linearization) / UNSTABLE.mass)
     assert abs(pair[0].imag) == pytest.approx(w_h, rel=0.05)
 
 
@@ -473,11 +667,9 @@ def _pilot_and_hydraulic_stiffness(lin):
     A = lin.A
     fast = [m.S_PS, m.S_PA1, m.S_PA2, m.S_PL1, m.S_PL2, m.S_PB1, m.S_PB2]
     dz = -np.linalg.solve(A[np.ix_(fast, fast)], A[fast, m.S_X])
-    d = lin.design
-    A_e = math.pi * d.r**2
-    k_p = A_e * abs(dz[5] - dz[6])
-    k_h = 2 * d.beta * A_e**2 / d.V_b0
-    return k_p, k_h
+    a1, a2 = _end_areas(lin.p)
+    k_p = abs(a1 * dz[5] - a2 * dz[6])
+    return k_p, _hydraulic_spring(lin)
 
 
 def test_pilot_stiffness_criterion(table3, unstable):
@@ -550,21 +742,33 @@ def test_detect_input_errors():
 
 
 def _simulate(lin, dx, t_end):
-    """Integrate model.rhs from the equilibrium with the spool displaced by dx [m]."""
+    """Integrate model.rhs from the equilibrium with the spool displaced by dx [m].
+
+    With the model's friction switched off the bristle ``z`` is constant (``dz/dt =
+    0``) and is held out of the integration (a state on which nothing depends makes
+    scipy's difference Jacobian grow its step for that column without bound)."""
     from scipy.integrate import solve_ivp
 
     p, u = lin.p, lin.u
     y0 = lin.y0.copy()
     y0[m.S_X] += dx
-    sol = solve_ivp(lambda t, y: m.rhs(y, p, u), (0.0, t_end), y0, method="BDF",
-                    rtol=1e-6, atol=1e-6 * m.STATE_SCALE,
-                    t_eval=np.linspace(0.0, t_end, 4001))
+    idx = np.arange(m.N_STATES) if p[m.P_ON_FRIC] else np.delete(np.arange(m.N_STATES), m.S_Z)
+
+    def f(t, yy):
+        y = y0.copy()
+        y[idx] = yy
+        return m.rhs(y, p, u)[idx]
+
+    sol = solve_ivp(f, (0.0, t_end), y0[idx], method="BDF", rtol=1e-6,
+                    atol=1e-6 * m.STATE_SCALE[idx], t_eval=np.linspace(0.0, t_end, 4001))
     assert sol.status == 0, sol.message
-    return sol.t, sol.y
+    y = np.repeat(y0[:, None], sol.t.size, axis=1)
+    y[idx] = sol.y
+    return sol.t, y
 
 
 def test_simulated_unstable_design_oscillates(unstable):
-    """From 0.1 mm off equilibrium the growing mode (+69 1/s) reaches the end stops
+    """From 0.1 mm off equilibrium the growing mode (+96 1/s) reaches the end stops
     within ~0.05 s and the spool hunts from stop to stop: a limit cycle."""
     t, y = _simulate(unstable.linearization, 1e-4, 0.08)
     r = detect_oscillation(t, y[m.S_X], 0.05)
@@ -604,6 +808,23 @@ def test_cli_unstable_design_text(capsys):
     assert "eigenvalues:    UNSTABLE" in text and "Routh-Hurwitz:  UNSTABLE" in text
     err = cap.err.strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error:") and "unstable" in err[0]
+
+
+def test_cli_temperature_and_friction_alias(capsys):
+    """``--temperature`` reaches the linearisation and the JSON; ``regularised`` is
+    still accepted (alias of ``stuck``); a temperature outside [-30, 120] degC is bad
+    input: exit 2, one error line naming it."""
+    assert main(["stability", "--temperature", "80", "--friction", "regularised",
+                 "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert out["temperature"] == 80.0 and out["friction"] == "stuck"
+    assert out["neutral_modes"] == 1 and out["stable"] and out["agree"]
+    assert out["states"][-1] == "z"
+    assert main(["stability", "--temperature", "0"]) == 0
+    assert "oil 0 degC" in capsys.readouterr().out
+    assert main(["stability", "--temperature", "200"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error:") and "temperature" in err[0]
 
 
 def test_cli_bad_phi_frac(capsys):

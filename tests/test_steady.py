@@ -11,6 +11,7 @@ from hypothesis import strategies as st
 from scipy.optimize import brentq
 
 import flowdivider as fd
+from flowdivider import model as m
 from flowdivider.design import ValveDesign
 from flowdivider.errors import ParameterError
 from flowdivider.model import Effects
@@ -22,6 +23,7 @@ from flowdivider.steady import (
     ideal_flow_ratio,
     ideal_phi_frac,
     solve_steady,
+    static_equilibrium,
 )
 
 # ------------------------------------------------------------------ Eq. 6, hand values
@@ -252,8 +254,10 @@ def test_mass_conservation_at_static_solution(phi_frac, step, effects):
 
 
 def test_force_balance_and_friction_offset():
-    # In the non-ideal case A_e (P_b1 - P_b2) = -(F_flow + F_stop + friction_offset):
+    # In the non-ideal case A_e1 P_b1 - A_e2 P_b2 = -(F_flow + F_stop + friction_offset)
+    # (F_hyd; with the shaft through both ends A_e1 = A_e2 = pi r^2 - pi d_shaft^2/4):
     # the pressure difference that holds the spool is the source of steady-state error.
+    # 8 N is the whole breakaway level of the LuGre friction, F_s + 2 F_seal = 4 + 2 x 2.
     s0 = solve_steady(phi_frac=0.5, A_L1=size_design(ValveDesign()).A_L_step)
     s1 = solve_steady(phi_frac=0.5, A_L1=size_design(ValveDesign()).A_L_step,
                       friction_offset=8.0)
@@ -261,3 +265,40 @@ def test_force_balance_and_friction_offset():
         fl = s.flows
         assert fl["F_hyd"] + fl["F_flow"] + fl["F_stop"] + off == pytest.approx(0.0, abs=1e-3)
     assert s1.ess_percent != pytest.approx(s0.ess_percent, rel=1e-3)
+
+    # the stuck spool's bristles hold the offset: sigma0 z = -friction_offset (LuGre at
+    # rest, dz/dt = v = 0, force sigma0 z), 8 N / 4e6 N/m = 2 um
+    assert s1.y[m.S_Z] == pytest.approx(-8.0 / 4e6, rel=1e-12)
+    assert s0.y[m.S_Z] == 0.0
+
+
+def test_static_solve_from_a_centred_guess():
+    # a guess with x = 0 exactly (the friction-free state at 50:50) must still move x:
+    # the static solve's Jacobian takes absolute steps on its scaled unknowns (MINPACK's
+    # relative steps vanish at 0); at a fifth of the nominal flow the force curve is flat
+    # (~600 N/m) and the held 2 N needs x ~ 0.3 mm
+    d = ValveDesign()
+    p = m.build_params(d)
+    q = 0.5e-3
+    a = q / 2 / (d.Cd * math.sqrt(2 * 5e6 / d.rho))
+    u = np.array([q, 0.5, a, a, 0.0, 0.0])
+    y0 = static_equilibrium(p, u)
+    assert abs(y0[m.S_X]) < 1e-12
+    y1 = static_equilibrium(p, u, friction_offset=8.0, guess=y0)
+    out = m.outputs(y1, p, u)
+    assert out[m.O_FHYD] + out[m.O_FFLOW] + out[m.O_FSTOP] == pytest.approx(-8.0, abs=1e-6)
+    assert y1[m.S_X] > 1e-5
+
+
+def test_static_solve_with_the_spool_held_in_place():
+    # x_fixed replaces the force balance by x = x_fixed; the seven continuity equations
+    # still hold (mass conservation Q_L1 + Q_L2 = Q_s)
+    d = ValveDesign()
+    s = size_design(d)
+    p = m.build_params(d)
+    u = np.array([d.Qs_nom, 0.5, s.A_L, s.A_L, 0.0, 0.0])
+    y = static_equilibrium(p, u, x_fixed=1e-4)
+    assert y[m.S_X] == pytest.approx(1e-4, rel=1e-9)
+    out = m.outputs(y, p, u)
+    assert out[m.O_QL1] + out[m.O_QL2] == pytest.approx(d.Qs_nom, rel=1e-8)
+    assert out[m.O_QL1] > out[m.O_QL2]  # x > 0 opens variable orifice 1

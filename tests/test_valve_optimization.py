@@ -184,9 +184,10 @@ def test_complex_rf_on_the_real_model_rejects_designs_it_refuses(tmp_path):
 
 # ------------------------------------------------------------- optimize_valve
 def test_short_run_improves_on_table3_inside_the_bounds(tmp_path):
-    """Complex-RF, 30 evaluations, seed 1: Table 3's max |lambda| (about 3.0 with
-    the default goals) is beaten, inside the default bounds; the run directory holds
-    the log, the optimiser's result and valve_optimization.json."""
+    """Complex-RF, 30 evaluations, seed 1: Table 3's max |lambda| (about 2.7 with
+    the default goals and the LuGre friction of issue 10; 3.0 with the old tanh law,
+    whose creeping spool read a larger %E_ss) is beaten, inside the default bounds; the
+    run directory holds the log, the optimiser's result and valve_optimization.json."""
     out = tmp_path / "run"
     res = optimize_valve(algorithm="complex", budget=30, seed=1, workers=1, out=out)
     assert res.feasible and res.evaluations == 30
@@ -201,6 +202,7 @@ def test_short_run_improves_on_table3_inside_the_bounds(tmp_path):
         assert key in d
     assert d["best"] == res.best and d["max_abs_lambda"] == res.max_abs_lambda
     assert d["config"]["goals"] == DEFAULT_GOALS and d["config"]["weights"] == DEFAULT_WEIGHTS
+    assert d["config"]["temperature"] == 40.0
     assert json.loads((out / "result.json").read_text())["fun"] == res.runs["complex"].fun
     assert len(read_log(out)) <= 30
 
@@ -214,3 +216,36 @@ def test_optimize_valve_refuses_bad_settings():
         optimize_valve(goals={"steady_state_error": 0.0})
     with pytest.raises(ParameterError, match="unknown objective 'speed'"):
         optimize_valve(weights={"speed": 1.0})
+
+
+# ------------------------------------------------------------- oil temperature
+def test_objective_runs_at_its_oil_temperature():
+    """The temperature is a condition of the run (issue 10): the same Table 3 design
+    evaluated at 80 degC keeps its sizing and reads other physics (thinner oil: a
+    smaller dynamic error, observed 3.1e-6 vs 9.4e-6 m^3 at 40 degC), and the
+    objective's description (a run's configuration) names the temperature."""
+    x0 = np.array([getattr(ValveDesign(), n) for n in NAMES])
+    cold, hot = ValveObjective(), ValveObjective(temperature=80.0)
+    assert cold.design(x0) == hot.design(x0)
+    e40, e80 = cold.evaluate(x0), hot.evaluate(x0)
+    assert e40.feasible and e80.feasible
+    assert e80.dynamic_error < e40.dynamic_error
+    assert "temperature=80.0" in hot.describe() and "temperature=40.0" in cold.describe()
+    with pytest.raises(ParameterError, match="temperature"):
+        ValveObjective(temperature=500.0)
+
+
+def test_resume_at_another_temperature_is_refused(tmp_path):
+    """The run's config holds the temperature; resuming the logged run at another
+    temperature would mix evaluations of two physics, so it is refused (runlog's
+    configuration check), while the same temperature resumes."""
+    kw = dict(algorithm="complex", names=("r",), budget=4, seed=1, workers=1,
+              out=tmp_path / "run")
+    res = optimize_valve(temperature=80.0, **kw)
+    assert res.config["temperature"] == 80.0
+    cfg = json.loads((tmp_path / "run" / "config.json").read_text())
+    assert "temperature=80.0" in json.dumps(cfg)
+    with pytest.raises(ParameterError, match="refusing to resume"):
+        optimize_valve(temperature=40.0, resume=True, **kw)
+    again = optimize_valve(temperature=80.0, resume=True, **kw)
+    assert again.best == res.best

@@ -34,6 +34,8 @@ _API = {
     "ideal_phi_frac": "steady",
     "desired_flows": "steady",
     "solve_steady": "steady",
+    "steady_state": "deadband",
+    "bridge_regime": "deadband",
     "Effects": "model",
     "standard_test": "scenarios",
     "rig_test": "scenarios",

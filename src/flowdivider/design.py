@@ -121,15 +121,35 @@ class ValveDesign:
                      0.0, 100.0)
     L_lands: float = _p(0.04, "m", "total land length in shear (viscous damping)", "assumed",
                         0.0, 1.0)
-    F_c: float = _p(8.0, "N", "Coulomb (sliding) friction force",
-                    "assumed; = F_s: no Stribeck decay by default (docs/model.md 2.6)", 0.0,
-                    1e4, low_open=False)
-    F_s: float = _p(8.0, "N", "static (breakaway) friction force, >= F_c", "assumed",
-                    0.0, 1e4, low_open=False)
+    F_c: float = _p(4.0, "N", "Coulomb (sliding) friction force of the spool lands",
+                    "assumed; with the two glands' 2 x 2 N the 8 N total of 0.1; = F_s: no "
+                    "Stribeck decay by default (docs/model.md 2.6)", 0.0, 1e4, low_open=False)
+    F_s: float = _p(4.0, "N", "static (breakaway) friction force of the spool lands, >= F_c",
+                    "assumed (see F_c)", 0.0, 1e4, low_open=False)
     v_s: float = _p(1e-3, "m/s", "Stribeck velocity", "assumed", 0.0, 10.0)
-    v_eps: float = _p(3e-5, "m/s", "friction regularisation velocity (stiction quality)",
-                      "assumed: ~1 % of transient spool speeds; 1e-5 makes the rig test "
-                      "~1000x slower to integrate for no visible change", 0.0, 1.0)
+    sigma0: float = _p(4.0e6, "N/m", "LuGre presliding (bristle) stiffness",
+                       "assumed: F_s/sigma0 = 2 um presliding displacement (Armstrong-"
+                       "Helouvry et al. 1994: 1-10 um for lubricated metal contacts)",
+                       0.0, 1e12)
+    sigma1: float = _p(2.4e3, "N s/m", "LuGre bristle damping",
+                       "assumed: 2 sqrt(sigma0 mass), critical damping of the presliding "
+                       "mode (Canudas de Wit et al. 1995)", 0.0, 1e9, low_open=False)
+    v_eps: float = _p(1e-9, "m/s", "smoothing of |v| in the LuGre bristle equation",
+                      "numerical; results change < 1 % on tenfold refinement "
+                      "(docs/model.md 2.6)", 0.0, 1e-3)
+    d_shaft: float = _p(6e-3, "m", "diameter of the rotation shaft through the end cap(s)",
+                        "assumed (Fig. 3, seal glands 3; stepper-motor drive, Sec. 2)", 0.0,
+                        0.05, low_open=False)
+    shaft_ends: float = _p(2.0, "-", "spool ends the shaft passes through: 0, 1 (b1 end) "
+                           "or 2 (both, area balanced)",
+                           "assumed: Fig. 3 shows seal glands (plural) at both ends",
+                           0.0, 2.0, low_open=False)
+    F_seal: float = _p(2.0, "N", "friction of one shaft seal gland (added to F_c and F_s)",
+                       "assumed: low-friction PTFE rotary seal on a 6 mm shaft", 0.0, 1e4,
+                       low_open=False)
+    K_groove: float = _p(1.5, "-", "entrance loss coefficient of a bridge groove (from P_s)",
+                         "Idelchik 1994 diagram 3-1: sharp entrance 0.5, plus 1 for the "
+                         "kinetic head", 0.0, 10.0, low_open=False)
     x_stop: float = _p(1.5e-3, "m", "stroke limit of the spool, each side", "assumed", 0.0, 0.05)
     k_stop: float = _p(1e8, "N/m", "end-stop contact stiffness", "assumed", 0.0, 1e12)
     c_stop: float = _p(5.0e3, "N s/m", "end-stop contact damping", "assumed", 0.0, 1e9,
@@ -153,6 +173,11 @@ class ValveDesign:
                 f"h_g = {self.h_g:g} m must be below b = {self.b:g} m (shallow groove)")
         if self.delta >= self.r:
             raise ParameterError(f"delta = {self.delta:g} m must be far below r = {self.r:g} m")
+        if self.shaft_ends not in (0.0, 1.0, 2.0):
+            raise ParameterError(f"shaft_ends = {self.shaft_ends:g} must be 0, 1 or 2")
+        if self.d_shaft >= 2.0 * self.r:
+            raise ParameterError(
+                f"d_shaft = {self.d_shaft:g} m must be below the spool diameter {2 * self.r:g} m")
         if self.Fo_mode not in (0.0, 1.0):
             raise ParameterError(f"Fo_mode = {self.Fo_mode:g} must be 0 (opening) or 1 (area)")
         if self.V_b0 <= math.pi * self.r**2 * self.x_stop:

@@ -38,18 +38,33 @@ class HydraulicOil:
     nu40, nu100 : float
         Kinematic viscosity at 40 degC and 100 degC [m^2/s]
         (ISO VG 32 mineral oil: 32 cSt and 5.4 cSt, a typical VI ~100 oil).
+    alpha_T : float
+        Volumetric thermal expansion coefficient [1/K] (mineral oils 6.4-7.5e-4 1/K;
+        ASTM D1250 / API MPMS 11.1 tables for lubricating oils), so that
+        ``rho(T) = rho / (1 + alpha_T (T - 40 degC))``.
+    beta_T : float
+        Relative fall of the bulk modulus per kelvin [1/K]: ``beta(T) = beta (1 -
+        beta_T (T - 40 degC))``, floored at 20 % of ``beta`` (mineral oil tangent bulk
+        modulus falls about 0.4 %/K near 40 degC; Totten, *Handbook of Hydraulic Fluid
+        Technology*, 2000, ch. 3, bulk-modulus data).
+
+    ``rho`` and ``beta`` are the values at the rated 40 degC.
     """
 
     rho: float = 870.0
     beta: float = 1.0e9
     nu40: float = 32.0e-6
     nu100: float = 5.4e-6
+    alpha_T: float = 7.0e-4
+    beta_T: float = 4.0e-3
 
     def __post_init__(self) -> None:
         positive("rho", self.rho, "kg/m^3")
         positive("beta", self.beta, "Pa")
         positive("nu40", self.nu40, "m^2/s")
         positive("nu100", self.nu100, "m^2/s")
+        in_range("alpha_T", self.alpha_T, 0.0, 1e-2, low_open=False, unit="1/K")
+        in_range("beta_T", self.beta_T, 0.0, 0.05, low_open=False, unit="1/K")
         if not self.nu100 < self.nu40:
             raise ParameterError(
                 f"nu100 = {self.nu100:g} m^2/s must be below nu40 = {self.nu40:g} m^2/s "
@@ -77,4 +92,32 @@ class HydraulicOil:
 
     def dynamic_viscosity(self, temperature_c: float = 40.0) -> float:
         """Dynamic viscosity ``mu = rho nu`` [Pa s] at ``temperature_c`` [degC]."""
-        return self.rho * self.kinematic_viscosity(temperature_c)
+        return self.density(temperature_c) * self.kinematic_viscosity(temperature_c)
+
+    def density(self, temperature_c: float = 40.0) -> float:
+        """Density [kg/m^3] at ``temperature_c`` [degC] (linear thermal expansion)."""
+        dT = in_range("temperature_c", temperature_c, -40.0, 200.0, unit="degC") - 40.0
+        return self.rho / (1.0 + self.alpha_T * dT)
+
+    def bulk_modulus(self, temperature_c: float = 40.0) -> float:
+        """Effective bulk modulus [Pa] at ``temperature_c`` [degC]."""
+        dT = in_range("temperature_c", temperature_c, -40.0, 200.0, unit="degC") - 40.0
+        return self.beta * max(1.0 - self.beta_T * dT, 0.2)
+
+    def factors(self, temperature_c: float) -> tuple[float, float, float]:
+        """``(rho, mu, beta)`` at ``temperature_c`` over their values at 40 degC [-].
+
+        A design states its fluid at the rated 40 degC; a run at another temperature
+        scales those values by these factors and never re-sizes the valve.
+        """
+        if temperature_c == 40.0:  # the rated temperature: exactly 1 (no round-off)
+            return 1.0, 1.0, 1.0
+        f_rho = self.density(temperature_c) / self.rho
+        f_mu = self.dynamic_viscosity(temperature_c) / self.dynamic_viscosity(40.0)
+        return f_rho, f_mu, self.bulk_modulus(temperature_c) / self.beta
+
+
+#: the rated temperature at which a design's ``rho``, ``mu`` and ``beta`` are stated [degC]
+RATED_TEMPERATURE = 40.0
+#: the oil whose temperature dependence scales a design's fluid properties
+DEFAULT_OIL = HydraulicOil()

@@ -13,9 +13,11 @@ equations by construction.  Every equation is listed with its source in
 ``x > 0`` moves the spool toward ``b2``: it opens variable orifice 1 and closes 2.
 
 States (``S_*`` indices, SI): ``x`` [m], ``v`` [m/s], ``Ps, Pa1, Pa2, PL1, PL2, Pb1, Pb2``
-[Pa], and ``Pc1, Pc2`` [Pa], the back-pressure of each load (0 for a plain load
+[Pa], ``Pc1, Pc2`` [Pa], the back-pressure of each load (0 for a plain load
 orifice to tank; the lagged setting of a pressure-setting load such as the test
-rig's counterbalance valves).  Inputs (``U_*``): ``Qs`` [m^3/s], ``phi_frac`` [-],
+rig's counterbalance valves), and ``z`` [m], the LuGre bristle deflection of the
+spool's friction contact (Canudas de Wit et al. 1995): friction that holds a spool
+still below breakaway.  Inputs (``U_*``): ``Qs`` [m^3/s], ``phi_frac`` [-],
 ``A_L1, A_L2`` [m^2] and the commanded load settings ``Pc1_cmd, Pc2_cmd`` [Pa].
 """
 
@@ -28,22 +30,48 @@ import numpy as np
 from numba.extending import register_jitable
 
 from flowdivider.design import ValveDesign
+from flowdivider.fluid import DEFAULT_OIL, RATED_TEMPERATURE
 from flowdivider.physics import (
     annular_leakage_conductance,
     flow_force,
-    friction_force,
+    lugre_bristle_rate,
+    lugre_force,
     notch_area,
     orifice_flow,
+    resistive_flow,
     stop_force,
+    stribeck_level,
 )
 from flowdivider.sizing import Sizing, size_design
 
 # ---------------------------------------------------------------- state layout
-STATE_NAMES = ("x", "v", "Ps", "Pa1", "Pa2", "PL1", "PL2", "Pb1", "Pb2", "Pc1", "Pc2")
-S_X, S_V, S_PS, S_PA1, S_PA2, S_PL1, S_PL2, S_PB1, S_PB2, S_PC1, S_PC2 = range(11)
-N_STATES = 11
-#: typical magnitude of each state, for tolerances and scaling [m, m/s, Pa ...]
-STATE_SCALE = np.array([1e-3, 1e-2] + [1e6] * 9)
+STATE_NAMES = ("x", "v", "Ps", "Pa1", "Pa2", "PL1", "PL2", "Pb1", "Pb2", "Pc1", "Pc2", "z")
+S_X, S_V, S_PS, S_PA1, S_PA2, S_PL1, S_PL2, S_PB1, S_PB2, S_PC1, S_PC2, S_Z = range(12)
+N_STATES = 12
+#: typical magnitude of each state, for tolerances and scaling [m, m/s, Pa ..., m]
+STATE_SCALE = np.array([1e-3, 1e-2] + [1e6] * 9 + [1e-6])
+
+#: structural nonzeros of d(dy/dt)/dy (row: derivative, column: state), read off the
+#: equations of :func:`model_eval` (docs/model.md Sec. 5): the spool's acceleration sees
+#: every pressure but Ps and the load lags; each chamber its own neighbours; z only v and
+#: itself.  A superset of the entries any state or parameter can make nonzero (tested in
+#: tests/test_fast_core.py); the compiled integrator groups independent columns with it.
+JAC_PATTERN = np.zeros((12, 12), dtype=bool)
+for _row, _cols in (
+    (0, (1,)),                                  # dx/dt = v
+    (1, (0, 1, 3, 4, 5, 6, 7, 8, 11)),          # m dv/dt: forces of x, v, Pa, PL, Pb, z
+    (2, (2, 3, 4, 7, 8)),                       # Ps: fixed orifices, bridge supply sides
+    (3, (0, 2, 3, 5, 7)),                       # Pa1: Q_o1, Q_ba1, Q_lk, Q_v1(x)
+    (4, (0, 2, 4, 6, 8)),                       # Pa2
+    (5, (0, 3, 5, 6, 9)),                       # PL1: Q_v1(x), Q_L1(Pc1), Q_lk12
+    (6, (0, 4, 5, 6, 10)),                      # PL2
+    (7, (0, 1, 2, 3, 7)),                       # Pb1: V_b1(x), A_e1 v, bridge 1
+    (8, (0, 1, 2, 4, 8)),                       # Pb2
+    (9, (9,)), (10, (10,)),                     # load lags
+    (11, (1, 11)),                              # LuGre bristle
+):
+    JAC_PATTERN[_row, list(_cols)] = True
+del _row, _cols
 
 # ---------------------------------------------------------------- input layout
 INPUT_NAMES = ("Qs", "phi_frac", "A_L1", "A_L2", "Pc1_cmd", "Pc2_cmd")
@@ -68,12 +96,14 @@ PARAM_NAMES = (
     "mass", "B_visc", "F_c", "F_s", "v_s", "v_eps", "x_stop", "k_stop", "c_stop",
     "eps_stop", "V_s", "V_a", "V_L", "V_b0", "tau_load",
     "on_flow_forces", "on_friction", "on_leakage", "on_damping", "on_stops",
+    "sigma0", "sigma1", "F_seal_total", "A_e1", "A_e2", "k_groove",
 )
 (P_RHO, P_BETA, P_CD, P_CV, P_JET, P_PCR, P_AO1, P_AO2, P_RN, P_NN, P_H0, P_ALEAK, P_RG,
  P_RMIN, P_RPIL, P_GLKP, P_GLKR, P_GLKC, P_AE, P_MASS, P_BV, P_FC, P_FS, P_VS, P_VEPS,
  P_XSTOP, P_KSTOP, P_CSTOP, P_EPSSTOP, P_VSRC, P_VA, P_VL, P_VB0, P_TAU, P_ON_FLOW,
- P_ON_FRIC, P_ON_LEAK, P_ON_DAMP, P_ON_STOPS) = range(39)
-N_PARAMS = 39
+ P_ON_FRIC, P_ON_LEAK, P_ON_DAMP, P_ON_STOPS, P_SIG0, P_SIG1, P_FSEAL, P_AE1, P_AE2,
+ P_KG) = range(45)
+N_PARAMS = 45
 
 #: smoothing width of the end stops [m] (assumed; far below the stroke)
 EPS_STOP = 1e-6
@@ -85,9 +115,11 @@ V_MIN = 1e-9
 class Effects:
     """Which non-ideal effects the model includes (each can be switched off by name).
 
-    ``Effects.ideal()`` switches off flow forces, friction and leakage at once: the
-    paper's ideal model (Sec. 3), whose steady state is Eq. 6 up to the bridge bypass.
-    Viscous damping and end stops stay on so that the ideal spool still settles.
+    ``Effects.ideal()`` switches off flow forces, friction, leakage and the bridge
+    grooves' entrance losses at once: the paper's ideal model (Sec. 3: a linear
+    pressure distribution along the groove "if there are no leakage or entrance
+    effects"), whose steady state is Eq. 6 up to the bridge bypass.  Viscous damping
+    and end stops stay on so that the ideal spool still settles.
     """
 
     flow_forces: bool = True
@@ -95,10 +127,11 @@ class Effects:
     leakage: bool = True
     damping: bool = True
     stops: bool = True
+    entrance_losses: bool = True
 
     @classmethod
     def ideal(cls) -> Effects:
-        return cls(flow_forces=False, friction=False, leakage=False)
+        return cls(flow_forces=False, friction=False, leakage=False, entrance_losses=False)
 
     @classmethod
     def names(cls) -> list[str]:
@@ -125,6 +158,7 @@ def build_params(
     A_o1: float | None = None,
     A_o2: float | None = None,
     tau_load: float = 1e-3,
+    temperature: float = RATED_TEMPERATURE,
 ) -> np.ndarray:
     """The model's parameter vector (``P_*`` indices) for a design.
 
@@ -140,13 +174,22 @@ def build_params(
         external orifices; manufacturing mismatch studies).
     tau_load : float
         Time constant of the pressure-setting loads' response [s].
+    temperature : float
+        Oil temperature of the run [degC].  The design states its fluid at the rated
+        40 degC and is sized there (:func:`size_design`); the run's temperature scales
+        density, viscosity and bulk modulus (:meth:`HydraulicOil.factors`) and with
+        them every viscous conductance (grooves, clearances, film shear), never the
+        geometry.
     """
     d = design
     e = effects or Effects()
     s = sizing or size_design(d)
+    f_rho, f_mu, f_beta = DEFAULT_OIL.factors(temperature)
+    rho = d.rho * f_rho
+    mu = d.mu * f_mu
     p = np.empty(N_PARAMS)
-    p[P_RHO] = d.rho
-    p[P_BETA] = d.beta
+    p[P_RHO] = rho
+    p[P_BETA] = d.beta * f_beta
     p[P_CD] = d.Cd
     p[P_CV] = d.Cv
     p[P_JET] = d.jet_angle
@@ -157,15 +200,15 @@ def build_params(
     p[P_NN] = d.n_notch
     p[P_H0] = s.h0
     p[P_ALEAK] = d.A_leak
-    p[P_RG] = s.R_g
-    p[P_RMIN] = d.R_min_frac * s.R_g
-    p[P_RPIL] = d.R_pilot
-    p[P_GLKP] = annular_leakage_conductance(d.r, d.delta, d.L_pilot, d.mu, d.ecc)
-    p[P_GLKR] = annular_leakage_conductance(d.r, d.delta, d.trim, d.mu, d.ecc)
-    p[P_GLKC] = annular_leakage_conductance(d.r, d.delta, d.L_centre, d.mu, d.ecc)
+    p[P_RG] = s.R_g * f_mu  # laminar: R ~ mu (geometry sized at 40 degC)
+    p[P_RMIN] = d.R_min_frac * p[P_RG]
+    p[P_RPIL] = d.R_pilot * f_mu
+    p[P_GLKP] = annular_leakage_conductance(d.r, d.delta, d.L_pilot, mu, d.ecc)
+    p[P_GLKR] = annular_leakage_conductance(d.r, d.delta, d.trim, mu, d.ecc)
+    p[P_GLKC] = annular_leakage_conductance(d.r, d.delta, d.L_centre, mu, d.ecc)
     p[P_AE] = s.A_e
     p[P_MASS] = d.mass
-    p[P_BV] = s.B_visc
+    p[P_BV] = s.B_visc * f_mu
     p[P_FC] = d.F_c
     p[P_FS] = d.F_s
     p[P_VS] = d.v_s
@@ -184,6 +227,14 @@ def build_params(
     p[P_ON_LEAK] = float(e.leakage)
     p[P_ON_DAMP] = float(e.damping)
     p[P_ON_STOPS] = float(e.stops)
+    p[P_SIG0] = d.sigma0
+    p[P_SIG1] = d.sigma1
+    p[P_FSEAL] = d.F_seal * d.shaft_ends
+    a_sh = math.pi * d.d_shaft**2 / 4.0
+    p[P_AE1] = s.A_e - (a_sh if d.shaft_ends >= 1.0 else 0.0)
+    p[P_AE2] = s.A_e - (a_sh if d.shaft_ends >= 2.0 else 0.0)
+    a_g = d.b * d.h_g
+    p[P_KG] = d.K_groove * rho / (2.0 * a_g * a_g) if e.entrance_losses else 0.0
     return p
 
 
@@ -212,7 +263,6 @@ def model_eval(y, p, u, dy, out):
     rho = p[P_RHO]
     cd = p[P_CD]
     pcr = p[P_PCR]
-    Ae = p[P_AE]
 
     # ---- fixed orifices (paper Eqs. 1-2, regularised)
     Qo1 = orifice_flow(cd * p[P_AO1], Ps - Pa1, rho, pcr)
@@ -233,9 +283,11 @@ def model_eval(y, p, u, dy, out):
     Rg = p[P_RG]
     Rmin = p[P_RMIN]
     Rpil = p[P_RPIL]
-    Qsb1 = (Ps - Pb1) / (f * Rg + Rmin + Rpil)
+    # entrance loss where the groove is fed from P_s (Idelchik; resistive_flow)
+    kg = p[P_KG]
+    Qsb1 = resistive_flow(Ps - Pb1, f * Rg + Rmin + Rpil, kg)
     Qba1 = (Pb1 - Pa1) / ((1.0 - f) * Rg + Rmin)
-    Qsb2 = (Ps - Pb2) / ((1.0 - f) * Rg + Rmin + Rpil)
+    Qsb2 = resistive_flow(Ps - Pb2, (1.0 - f) * Rg + Rmin + Rpil, kg)
     Qba2 = (Pb2 - Pa2) / (f * Rg + Rmin)
 
     # ---- clearance leakage (Merritt Eq. 4-11), b->a, a->L, L1->L2
@@ -246,20 +298,33 @@ def model_eval(y, p, u, dy, out):
     Qlka2 = lk * p[P_GLKR] * (Pa2 - PL2)
     Qlk12 = lk * p[P_GLKC] * (PL1 - PL2)
 
-    # ---- forces on the spool (positive toward b2)
-    Fhyd = Ae * (Pb1 - Pb2)
+    # ---- forces on the spool (positive toward b2); a shaft through an end cap takes
+    # its area off that end (A_e1, A_e2; atmosphere on the shaft, 0 gauge)
+    Ae1 = p[P_AE1]
+    Ae2 = p[P_AE2]
+    Fhyd = Ae1 * Pb1 - Ae2 * Pb2
     Fflow = p[P_ON_FLOW] * (
         flow_force(cd, p[P_CV], p[P_JET], Av2, Pa2 - PL2)
         - flow_force(cd, p[P_CV], p[P_JET], Av1, Pa1 - PL1)
     )
-    Ffric = p[P_ON_FRIC] * friction_force(v, p[P_FC], p[P_FS], p[P_VS], p[P_VEPS])
+    # LuGre friction (Canudas de Wit et al. 1995): bristle state z, Stribeck level g
+    # of the lands plus the shaft's seal glands
+    fseal = p[P_FSEAL]
+    g = stribeck_level(v, p[P_FC] + fseal, p[P_FS] + fseal, p[P_VS])
+    zb = y[S_Z]
+    if g > 0.0:
+        dz = lugre_bristle_rate(v, zb, g, p[P_SIG0], p[P_VEPS])
+        Ffric = p[P_ON_FRIC] * lugre_force(zb, dz, p[P_SIG0], p[P_SIG1])
+    else:  # no friction at all: LuGre's limit g -> 0 is zero force
+        dz = 0.0
+        Ffric = 0.0
     Fvisc = p[P_ON_DAMP] * p[P_BV] * v
     Fstop = p[P_ON_STOPS] * stop_force(x, v, p[P_XSTOP], p[P_KSTOP], p[P_CSTOP], p[P_EPSSTOP])
 
     # ---- derivatives: spool motion (Newton) and continuity (dP/dt = beta/V sum Q)
     beta = p[P_BETA]
-    Vb1 = max(p[P_VB0] + Ae * x, 1e-9)
-    Vb2 = max(p[P_VB0] - Ae * x, 1e-9)
+    Vb1 = max(p[P_VB0] + Ae1 * x, 1e-9)
+    Vb2 = max(p[P_VB0] - Ae2 * x, 1e-9)
     dy[S_X] = v
     dy[S_V] = (Fhyd + Fflow - Ffric - Fvisc + Fstop) / p[P_MASS]
     dy[S_PS] = beta / p[P_VSRC] * (u[U_QS] - Qo1 - Qo2 - Qsb1 - Qsb2)
@@ -267,10 +332,11 @@ def model_eval(y, p, u, dy, out):
     dy[S_PA2] = beta / p[P_VA] * (Qo2 + Qba2 + Qlkb2 - Qv2 - Qlka2)
     dy[S_PL1] = beta / p[P_VL] * (Qv1 + Qlka1 - QL1 - Qlk12)
     dy[S_PL2] = beta / p[P_VL] * (Qv2 + Qlka2 - QL2 + Qlk12)
-    dy[S_PB1] = beta / Vb1 * (Qsb1 - Qba1 - Qlkb1 - Ae * v)
-    dy[S_PB2] = beta / Vb2 * (Qsb2 - Qba2 - Qlkb2 + Ae * v)
+    dy[S_PB1] = beta / Vb1 * (Qsb1 - Qba1 - Qlkb1 - Ae1 * v)
+    dy[S_PB2] = beta / Vb2 * (Qsb2 - Qba2 - Qlkb2 + Ae2 * v)
     dy[S_PC1] = (u[U_PC1] - Pc1) / p[P_TAU]
     dy[S_PC2] = (u[U_PC2] - Pc2) / p[P_TAU]
+    dy[S_Z] = p[P_ON_FRIC] * dz
 
     # ---- algebraic outputs
     out[O_QO1] = Qo1

@@ -11,6 +11,7 @@ independent of the load pressures.  ``phi_frac = phi / phi0``.
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
@@ -104,6 +105,13 @@ def desired_flows(qs, phi_frac: float = 0.5, cda_ratio: float = 1.0,
     if q.ndim == 0:
         return float(q1), float(q2)
     return q1, q2
+
+
+@functools.lru_cache(maxsize=256)
+def desired_shares(phi_frac: float, cda_ratio: float = 1.0) -> tuple[float, float]:
+    """``(Q_L1d, Q_L2d) / Q_s`` [-] of :func:`desired_flows`, cached by key (the
+    post-processing of every run asks for the same few)."""
+    return desired_flows(1.0, phi_frac, cda_ratio)
 
 
 def conventional_flow_ratio(cda_ratio: float = 1.0) -> float:
@@ -241,8 +249,11 @@ Q_SCALE_MIN = 1e-6
 @register_jitable
 def equilibrium_state(zs, y):
     """Write the unknowns ``zs`` (scaled, see :data:`Z_SCALE`) into the state ``y``:
-    ``x = zs_0 X_SCALE``, ``Ps .. Pb2 = zs_1..7 P_SCALE``; the other entries stay."""
+    ``x = zs_0 X_SCALE``, ``Ps .. Pb2 = zs_1..7 P_SCALE``; the bristle deflection ``z`` is
+    set to 0 (a held friction force enters the balance as ``friction_offset``); the other
+    entries stay."""
     y[m.S_X] = zs[0] * X_SCALE
+    y[m.S_Z] = 0.0
     for i in range(N_Z - 1):
         y[m.S_PS + i] = zs[1 + i] * P_SCALE
 
@@ -290,12 +301,13 @@ def equilibrium_residual(zs, p, u, friction_offset, y, dy, out, r):
     r[3] = dy[m.S_PA2] * p[m.P_VA] / beta / q_scale
     r[4] = dy[m.S_PL1] * p[m.P_VL] / beta / q_scale
     r[5] = dy[m.S_PL2] * p[m.P_VL] / beta / q_scale
-    r[6] = dy[m.S_PB1] * (p[m.P_VB0] + p[m.P_AE] * x) / beta / q_scale
-    r[7] = dy[m.S_PB2] * (p[m.P_VB0] - p[m.P_AE] * x) / beta / q_scale
+    r[6] = dy[m.S_PB1] * (p[m.P_VB0] + p[m.P_AE1] * x) / beta / q_scale
+    r[7] = dy[m.S_PB2] * (p[m.P_VB0] - p[m.P_AE2] * x) / beta / q_scale
 
 
 def static_equilibrium(p: np.ndarray, u: np.ndarray, *, friction_offset: float = 0.0,
-                       guess: np.ndarray | None = None, tol: float = 1e-9) -> np.ndarray:
+                       guess: np.ndarray | None = None, tol: float = 1e-9,
+                       x_fixed: float | None = None) -> np.ndarray:
     """Solve the model's equilibrium for the state ``y`` (spool at rest), no integration.
 
     Unknowns ``x, Ps, Pa1, Pa2, PL1, PL2, Pb1, Pb2`` (``v = 0``, load back-pressures at
@@ -307,6 +319,8 @@ def static_equilibrium(p: np.ndarray, u: np.ndarray, *, friction_offset: float =
 
     Solved with MINPACK's hybrid Powell method (``scipy.optimize.root``) on scaled
     variables from the ideal-model guess, falling back to Levenberg-Marquardt.
+    ``x_fixed`` [m]: the spool held at that position (e.g. at a stop) instead of the
+    force balance; only the seven continuity equations are solved.
 
     Raises
     ------
@@ -326,13 +340,25 @@ def static_equilibrium(p: np.ndarray, u: np.ndarray, *, friction_offset: float =
     def resid(zs: np.ndarray) -> np.ndarray:
         r = np.empty(N_Z)
         equilibrium_residual(zs, p, u, f_off, y, dy, out, r)
+        if x_fixed is not None:
+            r[0] = zs[0] - x_fixed / X_SCALE
         return r
+
+    def jac(zs: np.ndarray) -> np.ndarray:
+        # forward differences with absolute steps: the unknowns are scaled to O(1), and
+        # MINPACK's relative steps vanish for x = 0 (a centred spool given as guess)
+        r0, J = resid(zs), np.empty((N_Z, N_Z))
+        for j in range(N_Z):
+            zj = zs.copy()
+            zj[j] += _FD_STEP * max(1.0, abs(zs[j]))
+            J[:, j] = (resid(zj) - r0) / (zj[j] - zs[j])
+        return J
 
     z0 = (_ideal_guess(p, u) if guess is None else np.asarray(guess)[_Z_IDX]) / Z_SCALE
     best = None
     for method in ("hybr", "lm"):
-        sol = root(resid, z0, method=method, options={"xtol": 1e-13} if method == "hybr"
-                   else {"xtol": 1e-13, "ftol": 1e-14})
+        sol = root(resid, z0, method=method, jac=jac, options={"xtol": 1e-13}
+                   if method == "hybr" else {"xtol": 1e-13, "ftol": 1e-14})
         err = float(np.max(np.abs(resid(sol.x))))
         if best is None or err < best[1]:
             best = (sol.x, err)
@@ -346,10 +372,23 @@ def static_equilibrium(p: np.ndarray, u: np.ndarray, *, friction_offset: float =
             "against a stop with the flows unbalanced, or the design is not physical")
     equilibrium_state(zs, y)
     y[m.S_V] = 0.0
+    y[m.S_Z] = held_bristle(p, f_off)
     return y.copy()
 
 
+def held_bristle(p: np.ndarray, friction_offset: float) -> float:
+    """Bristle deflection ``z`` [m] of a spool at rest holding ``friction_offset`` [N].
+
+    At rest ``dz/dt = v = 0`` and the LuGre force is ``sigma0 z`` (docs/model.md 2.6);
+    it balances the net force ``-F_off`` of :func:`equilibrium_residual`.
+    """
+    sig0 = p[m.P_SIG0]
+    return -float(friction_offset) / sig0 if sig0 > 0.0 and p[m.P_ON_FRIC] else 0.0
+
+
 _Z_IDX = [0, 2, 3, 4, 5, 6, 7, 8]
+#: forward-difference step of the static solve's Jacobian, on the scaled unknowns [-]
+_FD_STEP = 1e-7
 
 
 def steady_from_state(p: np.ndarray, u: np.ndarray, y: np.ndarray,

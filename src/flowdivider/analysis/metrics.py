@@ -37,7 +37,7 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from flowdivider.errors import ParameterError
-from flowdivider.steady import desired_flows
+from flowdivider.steady import desired_flows, desired_shares
 from flowdivider.validate import finite, finite_array, in_range, positive
 
 #: keys of :meth:`StepMetrics.to_dict` promised by the public interface
@@ -289,7 +289,8 @@ def _desired_shares(m: int, phi_frac, flow_ratio, cda_ratio) -> tuple[np.ndarray
     shares: dict[tuple, tuple[float, float]] = {}
     for key in keys:
         if key not in shares:  # a batch has few distinct (phi_frac, cda_ratio)
-            shares[key] = desired_flows(1.0, *key)
+            shares[key] = (desired_shares(key[0], key[1]) if key[2] is None
+                           else desired_flows(1.0, *key))
     s = np.array([shares[key] for key in keys], dtype=float)
     return s[:, 0], s[:, 1]
 

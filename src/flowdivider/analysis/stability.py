@@ -9,7 +9,9 @@ splits it - operating point, linear system, damping:
   static equilibrium of a design) and :func:`linearize_state` (at a given state and
   inputs: a rig point, a state with overrides, a simulated state);
 * :mod:`flowdivider.analysis.friction_linear` - how friction enters the linear model
-  (``"sliding"``, ``"describing"``, ``"regularised"``: :data:`FRICTION_MODES`);
+  (``"sliding"``: conservative, the bristle ``z`` dropped; ``"describing"``;
+  ``"stuck"``: the literal Jacobian at rest with ``z``, the neutral stick-band mode set
+  apart; ``"regularised"`` an alias of it: :data:`FRICTION_MODES`);
 * :mod:`flowdivider.analysis.routh` - the exact characteristic polynomial and the
   Routh array (:func:`characteristic_polynomial`, :func:`routh_hurwitz`);
 * this module - :func:`damp` (poles, natural frequencies, damping ratios, time
@@ -35,9 +37,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from flowdivider import model as m
-from flowdivider.analysis.friction_linear import FRICTION_MODES
+from flowdivider.analysis.friction_linear import FRICTION_CHOICES, FRICTION_MODES
 from flowdivider.analysis.linearization import (
     LIN_STATES,
+    LIN_STATES_SLIDING,
     N_LIN,
     Linearization,
     OperatingPoint,
@@ -126,7 +129,7 @@ def damp(system: Linearization | np.ndarray) -> Damping:
     Damping
     """
     if isinstance(system, Linearization):
-        ev = np.linalg.eigvals(system.scaled_A())
+        ev = np.linalg.eigvals(system.scaled_dynamics())
     else:
         a = np.asarray(system)
         if a.ndim == 2 and a.shape[0] == a.shape[1]:
@@ -167,7 +170,10 @@ class StabilityResult:
     ``time_constants = 1/|Re lambda|`` [s] (``inf`` for a zero real part).
     ``stable``: every ``Re lambda < -tol`` [1/s]; ``routh_hurwitz_stable``: the Routh
     array of the characteristic polynomial has no sign change and no special case;
-    ``agree``: the two verdicts coincide.
+    ``agree``: the two verdicts coincide.  For a stuck spool
+    (``friction="stuck"``) the neutral mode of the stick band (one exact zero
+    eigenvalue: the spool stays wherever it is held) is set apart
+    (``linearization.neutral_modes``) and both verdicts are on the other modes.
     """
 
     eigenvalues: np.ndarray
@@ -210,6 +216,9 @@ class StabilityResult:
             "routh_marginal": bool(self.routh.marginal),
             "friction": lin.friction,
             "friction_damping": lin.friction_damping,
+            "friction_stiffness": lin.friction_stiffness,
+            "neutral_modes": lin.neutral_modes,
+            "temperature": lin.temperature,
             "states": lin.state_names,
             "phi_frac": lin.phi_frac,
             "Qs": lin.Qs,
@@ -245,7 +254,8 @@ def stability(
         ``1e-9 * max |lambda|``, above the error of the difference Jacobian.
     **linearize_kwargs
         ``phi_frac``, ``Qs``, ``A_L1``, ``A_L2``, ``effects``, ``friction``,
-        ``x_amp``, ... (see :func:`linearize`).
+        ``x_amp``, ``temperature`` [degC], ``friction_offset`` [N], ... (see
+        :func:`linearize`).
 
     Returns
     -------
@@ -258,7 +268,7 @@ def stability(
         lin = design
     else:
         lin = linearize(design, **linearize_kwargs)
-    As = lin.scaled_A()
+    As = lin.scaled_dynamics()
     ev = np.linalg.eigvals(As)
     if not np.all(np.isfinite(ev)):
         raise SolverError("the eigenvalues of the linearised model are not finite")
@@ -280,7 +290,8 @@ def stability(
 
 
 __all__ = [
-    "FRICTION_MODES", "LIN_STATES", "N_LIN", "CharPoly", "Damping", "Linearization",
+    "FRICTION_CHOICES", "FRICTION_MODES", "LIN_STATES", "LIN_STATES_SLIDING", "N_LIN",
+    "CharPoly", "Damping", "Linearization",
     "OperatingPoint", "OscillationResult", "RouthResult", "StabilityMap",
     "StabilityResult", "characteristic_polynomial", "damp", "detect_oscillation",
     "eigen_summary", "linearize", "linearize_state", "load_orifice_areas",

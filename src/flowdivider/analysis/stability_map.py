@@ -15,21 +15,26 @@ from dataclasses import dataclass
 import numpy as np
 
 from flowdivider import model as m
-from flowdivider.analysis.friction_linear import check_friction
+from flowdivider.analysis.friction_linear import canonical_friction, check_friction
+from flowdivider.analysis.linearization import check_temperature
 from flowdivider.design import ValveDesign
 from flowdivider.errors import ParameterError, SolverError
 from flowdivider.files import jsonable
+from flowdivider.fluid import DEFAULT_OIL, RATED_TEMPERATURE
 from flowdivider.validate import finite_array, in_range, positive
 
 
 def load_orifice_areas(design: ValveDesign, phi_frac: float, Qs: float,
-                       load_pressure: float) -> tuple[float, float]:
+                       load_pressure: float, temperature: float = RATED_TEMPERATURE
+                       ) -> tuple[float, float]:
     r"""Load orifice areas [m^2] that put both loads at ``load_pressure`` [Pa].
 
-    .. math::  A_{Li} = \frac{Q_{Lid}}{C_d \sqrt{2 P_L / \rho}}
+    .. math::  A_{Li} = \frac{Q_{Lid}}{C_d \sqrt{2 P_L / \rho(T)}}
 
     (the orifice equation, paper Eqs. 1-2, to tank), with the desired branch flows
-    ``Q_L1d, Q_L2d`` of Eq. 6 at ``phi_frac`` and ``Qs`` (identical fixed orifices).
+    ``Q_L1d, Q_L2d`` of Eq. 6 at ``phi_frac`` and ``Qs`` (identical fixed orifices)
+    and the oil density at the run's temperature ``T`` (the loads are set for their
+    pressure at the oil they see: :meth:`flowdivider.fluid.HydraulicOil.factors`).
 
     Parameters
     ----------
@@ -41,6 +46,8 @@ def load_orifice_areas(design: ValveDesign, phi_frac: float, Qs: float,
         Source flow [m^3/s], > 0.
     load_pressure : float
         Load pressure of both branches [Pa], > 0.
+    temperature : float
+        Oil temperature [degC] (default the rated 40).
     """
     from flowdivider.steady import desired_flows
 
@@ -48,7 +55,8 @@ def load_orifice_areas(design: ValveDesign, phi_frac: float, Qs: float,
     q1, q2 = desired_flows(positive("Qs", Qs, "m^3/s"),
                            in_range("phi_frac", phi_frac, 0.0, 1.0, low_open=True,
                                     high_open=True))
-    k = design.Cd * math.sqrt(2.0 * load_pressure / design.rho)
+    rho = design.rho * DEFAULT_OIL.factors(check_temperature(temperature))[0]
+    k = design.Cd * math.sqrt(2.0 * load_pressure / rho)
     return q1 / k, q2 / k
 
 
@@ -78,6 +86,7 @@ class StabilityMap:
     error: tuple
     eigenvalues: tuple
     friction: str
+    temperature: float = RATED_TEMPERATURE
 
     COLUMNS = ("phi_frac", "Qs", "load_pressure", "A_L1", "A_L2", "stable",
                "routh_hurwitz_stable", "agree", "spectral_abscissa", "min_damping_ratio",
@@ -104,13 +113,14 @@ class StabilityMap:
 
     def to_dict(self) -> dict:
         """JSON-ready table: ``columns``, ``rows`` (non-finite numbers as ``None``),
-        ``all_agree``, ``all_stable``, ``friction``."""
+        ``all_agree``, ``all_stable``, ``friction``, ``temperature`` [degC]."""
         return {
             "columns": list(self.COLUMNS),
             "rows": [[jsonable(r[c]) for c in self.COLUMNS] for r in self.rows()],
             "all_agree": self.all_agree,
             "all_stable": self.all_stable,
             "friction": self.friction,
+            "temperature": self.temperature,
         }
 
 
@@ -135,7 +145,7 @@ def _map_point(d: ValveDesign, f: float, q: float, pl: float, **options
     """One row of the map (and its eigenvalues); a failed equilibrium is recorded."""
     from flowdivider.analysis.stability import stability
 
-    a1, a2 = load_orifice_areas(d, f, q, pl)
+    a1, a2 = load_orifice_areas(d, f, q, pl, options.get("temperature", RATED_TEMPERATURE))
     row = {"phi_frac": float(f), "Qs": float(q), "load_pressure": float(pl),
            "A_L1": a1, "A_L2": a2}
     try:
@@ -161,6 +171,7 @@ def stability_map(
     effects: m.Effects | None = None,
     friction: str = "sliding",
     x_amp: float | None = None,
+    temperature: float = RATED_TEMPERATURE,
 ) -> StabilityMap:
     """Stability over every combination of ``phi_frac``, ``Q_s`` and load pressure.
 
@@ -177,11 +188,13 @@ def stability_map(
     phi_fracs : sequence of float in (0, 1)
     Qss : sequence of float > 0 [m^3/s]
     load_pressures : sequence of float > 0 [Pa]
-    effects, friction, x_amp
-        As for :func:`flowdivider.analysis.linearization.linearize`.
+    effects, friction, x_amp, temperature
+        As for :func:`flowdivider.analysis.linearization.linearize` (``temperature``:
+        oil temperature [degC]; the design is sized at 40 degC, the loads set at ``T``).
     """
     d = design or ValveDesign.paper_optimum()
     check_friction(friction, x_amp)
+    temp = check_temperature(temperature)
     phis, qss, pls = _grids(phi_fracs, Qss, load_pressures)
     cols: dict[str, list] = {c: [] for c in StabilityMap.COLUMNS}
     eigs = []
@@ -189,12 +202,12 @@ def stability_map(
         for q in qss:
             for pl in pls:
                 row, ev = _map_point(d, f, q, pl, effects=effects, friction=friction,
-                                     x_amp=x_amp)
+                                     x_amp=x_amp, temperature=temp)
                 for c in StabilityMap.COLUMNS:
                     cols[c].append(row[c])
                 eigs.append(ev)
     return StabilityMap(**{c: tuple(v) for c, v in cols.items()}, eigenvalues=tuple(eigs),
-                        friction=friction)
+                        friction=canonical_friction(friction), temperature=temp)
 
 
 __all__ = ["StabilityMap", "load_orifice_areas", "stability_map"]

@@ -24,6 +24,7 @@ COMMANDS = (
     "simulate",
     "metrics",
     "stability",
+    "steady",
     "sensitivity",
     "optimize",
     "reproduce",

@@ -66,7 +66,7 @@ def register(sub, parents) -> None:
 
 
 def _cli_message(e: ParameterError, source: str) -> ParameterError:
-    msg = str(e)
+    msg = str(e).replace("require_steady=False", "--allow-unsteady")
     for name, opt in _CLI_NAMES.items():
         if msg.startswith(f"{name} ="):
             msg = opt + msg[len(name):]
@@ -86,7 +86,7 @@ def _fmt_row(key: str, v: float) -> tuple[str, str]:
 
 _LABELS = {
     "ess_percent": "%E_ss (Eq. 8)",
-    "ess_conventional_percent": "%E_ss conventional (Eq. 7)",
+    "ess_conventional_percent": "%E_ss of a conventional 50:50 divider (Eq. 7)",
     "ecu": "E_CU (Eq. 10)",
     "ecuss": "E_CUSS (Eq. 11)",
     "ecudy": "E_CUDY (Eq. 12)",
@@ -95,6 +95,24 @@ _LABELS = {
     "settling_time": "settling time",
     "t_cum": "t_cum",
 }
+
+
+def _steadiness(rec, met, qs, allow_unsteady: bool):
+    """The steady check of a recording (:mod:`flowdivider.simulation.steadiness`; no
+    spool speed, so the drift of the pointwise Eq. 8 error only); refused unless
+    ``--allow-unsteady``."""
+    from flowdivider.simulation.steadiness import check_steadiness, eq8_error
+
+    QS = rec.Qs if qs is None and rec.qs_measured else (rec.QL1 + rec.QL2 if qs is None
+                                                         else qs)
+    e8 = eq8_error(rec.QL1, rec.QL2, QS, met.q_l1d / met.qs_ss, met.q_l2d / met.qs_ss)
+    st = check_steadiness(rec.t, e8, met.step_time)
+    if not st.steady and not allow_unsteady:
+        raise ParameterError(
+            f"{rec.source}: the response is not steady at the end of the record: "
+            f"{st.reason}; give a longer record, or --allow-unsteady to report its "
+            "metrics anyway (steady false)")
+    return st
 
 
 def run(args: argparse.Namespace):
@@ -116,25 +134,30 @@ def run(args: argparse.Namespace):
     if args.qs is not None:
         kwargs["qs"] = args.qs * factor
     recs = [read_response_csv(f, unit=args.unit) for f in files]
-    mets = []
+    mets, steadiness = [], []
     for rec, st in zip(recs, steps, strict=True):
         try:
             mets.append(rec.metrics(st, **kwargs))
         except ParameterError as e:
             raise _cli_message(e, rec.source) from None
-    runs = [{"file": rec.source, **m.to_dict(full=True)} for rec, m in zip(recs, mets,
-                                                                         strict=True)]
+        steadiness.append(_steadiness(rec, mets[-1], kwargs.get("qs"), args.allow_unsteady))
+    runs = [{"file": rec.source, **m.to_dict(full=True), "steady": bool(m.steady and s.steady),
+             "steadiness": s.to_dict()}
+            for rec, m, s in zip(recs, mets, steadiness, strict=True)]
     lines = []
     if len(recs) == 1:
         m = mets[0]
-        result = {"file": recs[0].source, "unit": args.unit, **m.to_dict(full=True)}
+        result = dict(runs[0], unit=args.unit)
         rows = [(_LABELS[k], *_fmt_row(k, getattr(m, k))) for k in METRIC_KEYS]
         lines.append(f"{recs[0].source}: step at {m.step_time:g} s, Q_s = {m.qs_ss:.5g} m^3/s, "
                      f"desired ratio Q_L1/Q_L2 = {m.flow_ratio:.4g}")
         lines.append(table(rows, ("metric", "value", "SI")))
         if not m.steady:
-            lines.append("warning: the error is still outside the band in the steady-state "
-                         "window; the steady values are approximate")
+            lines.append("NOT STEADY: the error is still outside the band in the "
+                         "steady-state window; the steady values are approximate")
+        if not steadiness[0].steady:
+            lines.append(f"NOT STEADY: {steadiness[0].reason}; the steady values are "
+                         "approximate")
         rep = None
     else:
         # every file's metrics were checked above (errors name the file); this also

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from flowdivider.cli._common import add_design_args, load_design, positive_int
+from flowdivider.cli._common import add_design_args, finite_float, load_design, positive_int
 
 
 def register(sub: argparse._SubParsersAction, parents: list) -> None:
@@ -36,6 +36,10 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
     p.add_argument("--form", default="absolute", metavar="FORM",
                    help="absolute (paper: max |lambda|) or signed (fgoalattain)")
     p.add_argument("--scenario", default="standard", metavar="NAME")
+    p.add_argument("--temperature", type=finite_float, default=40.0, metavar="C",
+                   help="oil temperature of every run [degC], in [-30, 120] (default 40; "
+                        "the designs stay sized at 40 degC; part of the run's "
+                        "configuration, so --resume at another temperature is refused)")
     p.add_argument("--backend", default="fast", metavar="NAME")
     p.add_argument("--pareto", type=positive_int, default=None, metavar="N",
                    help="also run NSGA-II with N evaluations for the Pareto front")
@@ -94,7 +98,7 @@ def run(args: argparse.Namespace) -> tuple[dict, str]:
                          backend=args.backend, budget=args.budget, seed=args.seed,
                          workers=args.workers, scheduler=args.scheduler, out=args.out,
                          resume=args.resume, progress=args.progress,
-                         pareto_budget=args.pareto or 0)
+                         pareto_budget=args.pareto or 0, temperature=args.temperature)
     d = res.to_dict()
     if args.out:
         out = Path(args.out)  # optimize_valve wrote valve_optimization.json there
@@ -107,7 +111,8 @@ def run(args: argparse.Namespace) -> tuple[dict, str]:
                     res.objectives["dynamic_error"] / g["dynamic_error"],
                     res.objectives["pressure_loss"] / g["pressure_loss"]]
             plot_pareto(res.pareto, out / "pareto.png", mark=mark)
-    lines = [f"goal-attainment optimisation ({args.algorithm}, {res.evaluations} evaluations)",
+    lines = [f"goal-attainment optimisation ({args.algorithm}, {res.evaluations} evaluations, "
+             f"oil {res.config['temperature']:g} degC)",
              f"{'parameter':10s} {'start':>12s} {'best':>12s}"]
     for n in names:
         lines.append(f"{n:10s} {res.start[n]:12.5g} {res.best[n]:12.5g}")

@@ -3,11 +3,17 @@
 ::
 
     flowdivider stability [--design FILE] [--set NAME=VALUE ...] [--phi-frac F] [--qs Q]
-                          [--friction sliding|describing|regularised] [--x-amp X]
-                          [--map] [--out DIR] [--json]
+                          [--temperature C] [--friction sliding|describing|stuck]
+                          [--x-amp X] [--map] [--out DIR] [--json]
+
+``--friction regularised`` is still accepted, as an alias of ``stuck`` (the model's own
+Jacobian; the tanh friction law it once meant is gone from the model).  ``--temperature``
+is the oil temperature of the run [degC] (default 40): it scales density, viscosity and
+bulk modulus, never the design's sizing.
 
 JSON keys: ``stable``, ``eigenvalues`` (``[re, im]`` pairs, 1/s),
-``routh_hurwitz_stable``, ``agree`` and the details of
+``routh_hurwitz_stable``, ``agree``, ``temperature`` [degC], ``neutral_modes`` (1 for a
+stuck spool: the stick band's zero eigenvalue, set apart) and the details of
 :meth:`flowdivider.analysis.stability.StabilityResult.to_dict`; with ``--map`` also ``map``
 (columns and rows of :class:`flowdivider.analysis.stability.StabilityMap`); ``figures`` lists
 the pictures written.  An unstable design is a result, not a failure: exit status 0
@@ -36,7 +42,7 @@ MAP_P_REL = (0.5, 1.0, 1.5)
 
 
 def register(subparsers, parents) -> None:
-    from flowdivider.analysis.stability import FRICTION_MODES
+    from flowdivider.analysis.stability import FRICTION_CHOICES
 
     p = subparsers.add_parser(
         "stability", parents=parents,
@@ -49,10 +55,15 @@ def register(subparsers, parents) -> None:
                    help="spool angle phi/phi0, in (0, 1) (default 0.5)")
     p.add_argument("--qs", type=positive_float, default=None, metavar="Q",
                    help="source flow [m^3/s] (default: the design's nominal flow)")
-    p.add_argument("--friction", choices=FRICTION_MODES, default="sliding",
-                   help="how the friction's tanh at v = 0 is linearised (default sliding: "
-                        "left out; describing: Coulomb describing function at --x-amp; "
-                        "regularised: the model's own slope)")
+    p.add_argument("--temperature", type=finite_float, default=40.0, metavar="C",
+                   help="oil temperature of the run [degC], in [-30, 120] (default 40; "
+                        "the design stays sized at 40 degC)")
+    p.add_argument("--friction", choices=FRICTION_CHOICES, default="sliding",
+                   help="how the LuGre friction is linearised (default sliding: the spool "
+                        "slides, bristle state dropped, Stribeck slope as damping; "
+                        "describing: plus the Coulomb describing function at --x-amp; "
+                        "stuck: the model's Jacobian at rest, presliding spring and "
+                        "bristle state included; regularised: alias of stuck)")
     p.add_argument("--x-amp", type=positive_float, default=None, metavar="X",
                    help="spool oscillation amplitude [m] for --friction describing")
     p.add_argument("--map", action="store_true",
@@ -79,7 +90,7 @@ def run(args: argparse.Namespace) -> tuple[dict, str]:
     if args.friction == "describing" and args.x_amp is None:
         raise ParameterError("--friction describing needs --x-amp X (amplitude [m], > 0)")
     res = stability(design, phi_frac=args.phi_frac, Qs=args.qs, friction=args.friction,
-                    x_amp=args.x_amp)
+                    x_amp=args.x_amp, temperature=args.temperature)
     out = res.to_dict()
     lines = _result_lines(res)
     smap = None
@@ -110,15 +121,25 @@ def _result_lines(res) -> list[str]:
 
     lin = res.linearization
     y0 = lin.y0
+    temp = "" if lin.temperature is None else f", oil {lin.temperature:g} degC"
+    fric = f"friction: {lin.friction}"
+    if lin.friction_stiffness:
+        fric += (f" (presliding spring {lin.friction_stiffness:.3g} N/m, damper "
+                 f"{lin.friction_damping:.3g} N s/m)")
+    elif lin.friction_damping:
+        fric += f" (B_eq = {lin.friction_damping:.3g} N s/m)"
     lines = [
         f"Linearisation at phi/phi0 = {lin.phi_frac:g}, Q_s = {lin.Qs * 6e4:.4g} L/min, "
         f"P_L1 = {y0[S_PL1] / 1e6:.4g} MPa, P_L2 = {y0[S_PL2] / 1e6:.4g} MPa, "
-        f"P_s = {y0[S_PS] / 1e6:.4g} MPa; friction: {lin.friction}"
-        + (f" (B_eq = {lin.friction_damping:.3g} N s/m)" if lin.friction_damping else ""),
-        "9 valve states (x, v, Ps, Pa1, Pa2, PL1, PL2, Pb1, Pb2); the load lags Pc1, Pc2 "
-        "(eigenvalues -1/tau_load) are left out.",
-        "",
+        f"P_s = {y0[S_PS] / 1e6:.4g} MPa{temp}; {fric}",
+        f"{len(lin.state_names)} valve states ({', '.join(lin.state_names)}); the load "
+        "lags Pc1, Pc2 (eigenvalues -1/tau_load) are left out.",
     ]
+    if lin.neutral_modes:
+        lines.append("stuck spool: the slip x - z is conserved, one eigenvalue 0 (the rest "
+                     "position anywhere in the stick band) is set apart; the verdicts are "
+                     "on the other modes.")
+    lines.append("")
     rows = []
     for i, z in enumerate(res.eigenvalues):
         rows.append((str(i + 1), f"{z.real:.5g}", f"{z.imag:.5g}",
@@ -148,7 +169,7 @@ def _stability_map(design, qs0: float, args: argparse.Namespace):
     pl0 = design.PL_nom
     return stability_map(design, MAP_PHI, [qs0 * k for k in MAP_Q_REL],
                          [pl0 * k for k in MAP_P_REL], friction=args.friction,
-                         x_amp=args.x_amp)
+                         x_amp=args.x_amp, temperature=args.temperature)
 
 
 def _map_lines(smap) -> list[str]:

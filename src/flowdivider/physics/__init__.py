@@ -5,8 +5,15 @@ the dynamic model written with them serves both the reference (plain Python/nump
 and the compiled backend from one definition.
 """
 
-from flowdivider.physics.forces import flow_force, friction_force, stop_force
-from flowdivider.physics.groove import groove_conductance
+from flowdivider.physics.forces import (
+    flow_force,
+    friction_force,
+    lugre_bristle_rate,
+    lugre_force,
+    stop_force,
+    stribeck_level,
+)
+from flowdivider.physics.groove import groove_conductance, groove_reynolds, resistive_flow
 from flowdivider.physics.leakage import annular_leakage_conductance
 from flowdivider.physics.orifice import (
     notch_area,
@@ -20,7 +27,12 @@ __all__ = [
     "annular_leakage_conductance",
     "flow_force",
     "friction_force",
+    "lugre_bristle_rate",
+    "lugre_force",
+    "stribeck_level",
     "groove_conductance",
+    "groove_reynolds",
+    "resistive_flow",
     "notch_area",
     "notch_area_fraction",
     "notch_opening_fraction",

@@ -1,4 +1,4 @@
-"""Forces on the spool: steady flow force, friction, end stops."""
+"""Forces on the spool: steady flow force, friction (LuGre), end stops."""
 
 from __future__ import annotations
 
@@ -67,6 +67,54 @@ def friction_force(v, F_c, F_s, v_s, v_eps):
         Friction force [N], with the sign of ``v`` (it opposes the motion).
     """
     return (F_c + (F_s - F_c) * np.exp(-((v / v_s) ** 2))) * np.tanh(v / v_eps)
+
+
+@register_jitable
+def stribeck_level(v, F_c, F_s, v_s):
+    r"""Steady-sliding friction level of the Stribeck curve, ``g(v) > 0`` [N].
+
+    .. math::  g(v) = F_c + (F_s - F_c)\, e^{-(v/v_s)^2}
+
+    Armstrong-Helouvry, Dupont & Canudas de Wit, *Automatica* 30 (1994) 1083, Eq. 2;
+    the LuGre model's ``g`` (Canudas de Wit et al. 1995, Eq. 3).  ``F_s`` is the
+    breakaway (static) force, ``F_c`` the Coulomb level reached above ``v_s``.
+    """
+    return F_c + (F_s - F_c) * np.exp(-((v / v_s) ** 2))
+
+
+@register_jitable
+def lugre_bristle_rate(v, z, g, sigma0, v_eps):
+    r"""Bristle deflection rate of the LuGre friction model [m/s].
+
+    .. math::  \dot z = v - \sigma_0 \frac{|v|_\epsilon}{g(v)} z
+
+    Canudas de Wit, Olsson, Astrom & Lischinsky, "A new model for control of systems
+    with friction", *IEEE Trans. Autom. Control* 40 (1995) 419, Eq. 2.  ``z`` [m] is
+    the mean deflection of the contact's asperities ("bristles"); the friction force
+    is :func:`lugre_force`.  ``|v|_eps = sqrt(v^2 + eps^2) - eps`` makes the
+    right-hand side C^1 at ``v = 0`` for the implicit integrators; it differs from
+    ``|v|`` by less than ``eps`` (default 1e-9 m/s, a numerical choice whose tenfold
+    refinement changes ``%E_ss`` by well under 1 %: ``tests/test_friction.py``).
+
+    While ``|sigma0 z| < g`` the spool is *stuck*: ``z`` follows ``x`` (``dz/dt = v``),
+    the friction force is the elastic presliding force ``sigma0 z`` and holds any net
+    force up to the breakaway level ``F_s``.  In steady sliding ``z -> g/sigma0``
+    and the force is the Stribeck level ``g(v)``.
+    """
+    abs_v = np.sqrt(v * v + v_eps * v_eps) - v_eps
+    return v - sigma0 * abs_v * z / g
+
+
+@register_jitable
+def lugre_force(z, dz, sigma0, sigma1):
+    r"""LuGre friction force ``F = sigma0 z + sigma1 dz/dt`` [N] (opposes the motion).
+
+    Canudas de Wit et al. 1995, Eq. 3, without the viscous term ``sigma2 v`` (the
+    model keeps the oil-film shear ``B_visc v`` apart, it is the lubricated spool's
+    ``sigma2``).  ``sigma0`` [N/m] is the presliding stiffness, ``sigma1`` [N s/m]
+    the bristle damping.
+    """
+    return sigma0 * z + sigma1 * dz
 
 
 @register_jitable

@@ -85,12 +85,40 @@ def _log(msg: str) -> None:
     print(f"[reproduce] {msg}", file=sys.stderr, flush=True)
 
 
-def _row_dict(row, sim, key: str) -> dict:
+def _row_dict(row, sim, key: str, band=None) -> dict:
+    """One Table 4/5 row for the JSON: the paper's numbers beside the simulated ones.
+
+    ``simulated.ecudy`` is Eq. 12 as printed [m^3], ``ecudy_guo`` Guo's order (its
+    negative, the sign the paper's tables carry); ``error_percent`` the signed steady
+    error [%]; ``t_end`` the record used [s]; ``steady`` the run's verdict;
+    ``stick_band_percent`` the signed error at the dead band's ``-F`` and ``+F`` edges
+    and ``friction_free_percent`` at its centre [%].
+    """
+    sim_d = {"ess_percent": sim.ess_percent, "ecudy": sim.ecudy, "ecudy_guo": sim.ecudy_guo,
+             "error_percent": sim.error_percent, "t_end": sim.t_end, "steady": sim.steady}
+    if band is not None:
+        sim_d.update(stick_band_percent=[band.error_percent[0], band.error_percent[2]],
+                     friction_free_percent=band.free_percent, stick_band_force=band.force,
+                     stops_at=band.edge_of(sim.error_percent))
     return {key: row.dP_fixed if key == "dp_fixed" else row.dP_L,
             "Qs": row.Qs,
             "paper": {"ess_percent": row.ess_percent, "ecudy": row.ecudy},
-            "simulated": {"ess_percent": sim.ess_percent, "ecudy": sim.ecudy,
-                          "steady": sim.steady}}
+            "simulated": sim_d}
+
+
+def _calibration_dict(cal) -> dict:
+    """Section 8's summary for the JSON: values, standard errors, hold-out prediction."""
+    rows = TABLE4 + TABLE5
+    held = [i for i, r in enumerate(rows) if any(r is h for h in cal.holdout_rows)]
+    return {"values": cal.values, "stderr": cal.stderr, "start": cal.start,
+            "cost": cal.cost, "nfev": cal.nfev,
+            "holdout": [r.source + f" dP_L {r.dP_L:g}" for r in cal.holdout_rows],
+            "holdout_prediction": [
+                {"row": rows[i].source, "dp_fixed": rows[i].dP_fixed, "dp_l": rows[i].dP_L,
+                 "paper_ess_percent": rows[i].ess_percent,
+                 "default_ess_percent": cal.before[i].ess_percent,
+                 "calibrated_ess_percent": cal.after[i].ess_percent} for i in held],
+            "calibrated_ess_percent": [a.ess_percent for a in cal.after]}
 
 
 def _introduction(rep: Report, cfg: ReproduceConfig) -> None:
@@ -134,8 +162,8 @@ def _run_sections(ctx: Context, timer: _Timer):
                           rig_section, ctx)
     run("disagreement", "which assumed parameter the disagreement depends on",
         disagreement_section, ctx, rig)
-    cal = run("calibration", "calibration of friction, pilot line and volumes against "
-              "Tables 4-5", calibration_section, ctx)
+    cal = run("calibration", "calibration of friction and pilot line against Tables 4-5 "
+              "(Table 5's middle row held out)", calibration_section, ctx)
     return hoq, opt, rig, cal
 
 
@@ -168,11 +196,12 @@ def reproduce(out: str | Path = "report", *, config: ReproduceConfig | None = No
     path = rep.write(ctx.out / "report.html")
     result = ReproduceResult(
         report=path,
-        table4=[_row_dict(r, s, "dp_fixed") for r, s in zip(TABLE4, rig.table4, strict=True)],
-        table5=[_row_dict(r, s, "dp_l") for r, s in zip(TABLE5, rig.table5, strict=True)],
+        table4=[_row_dict(r, s, "dp_fixed", b) for r, s, b in
+                zip(TABLE4, rig.table4, rig.bands4 or [None] * 3, strict=True)],
+        table5=[_row_dict(r, s, "dp_l", b) for r, s, b in
+                zip(TABLE5, rig.table5, rig.bands5 or [None] * 3, strict=True)],
         trends=rig.trends,
-        calibration={"values": cal.values, "stderr": cal.stderr,
-                     "holdout": [r.source + f" dP_L {r.dP_L:g}" for r in cal.holdout_rows]},
+        calibration=_calibration_dict(cal),
         optimisation=opt, hoq=hoq, timings=timings)
     write_json(ctx.out / "reproduce.json", result.to_dict(), indent=1)
     say(f"wrote {path} in {timings['total']:.0f} s")

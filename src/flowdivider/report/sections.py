@@ -12,7 +12,7 @@ import math
 import numpy as np
 
 from flowdivider.report.context import Context
-from flowdivider.report.html import fmt
+from flowdivider.report.html import esc, fmt
 from flowdivider.studies.paperdata import TABLE3
 
 #: spool angles of the ratio curve and the eigenvalue sweep [-]
@@ -49,6 +49,7 @@ def ratio_section(ctx: Context) -> None:
 def standard_section(ctx: Context) -> None:
     """2. The standard test (Sec. 4, Fig. 5), its error areas (Fig. 6) and metrics."""
     from flowdivider.analysis.metrics import step_metrics
+    from flowdivider.deadband import steady_state
     from flowdivider.plots.metrics_plots import plot_error_shading
     from flowdivider.plots.response import plot_response
     from flowdivider.scenarios.scenario import standard_test
@@ -67,13 +68,22 @@ def standard_section(ctx: Context) -> None:
                "The cumulative steady-state and dynamic errors of the standard test, "
                "shaded as in the paper's Fig. 6.")
     m = std.metrics
+    band = steady_state(ctx.design).stick_band_percent
     rep.table(["metric", "value", "definition"], [
         ["%E_ss", f"{fmt(m['ess_percent'])} %", "Eq. 8"],
+        ["record", f"{fmt(std.t[-1])} s, {'steady' if m['steady'] else 'NOT STEADY'}",
+         "extended until steady (spool at rest, no drift of %E_ss)"],
         ["E_CU", f"{fmt(m['ecu'] * 1e3)} L", "Eq. 10, t_cum = 0.2 s"],
         ["E_CUSS", f"{fmt(m['ecuss'] * 1e3)} L", "Eq. 11"],
-        ["E_CUDY", f"{fmt(m['ecudy'] * 1e3)} L ({fmt(m['ecudy_percent'])} %)", "Eq. 12, 13"],
+        ["E_CUDY", f"{fmt(m['ecudy'] * 1e3)} L ({fmt(m['ecudy_percent'])} %)",
+         "Eq. 12 as printed, Eq. 13"],
+        ["E_CUDY, Guo's order", f"{fmt(-m['ecudy'] * 1e3)} L", "Eq. 12 with Q_L2 - Q_L1 "
+         "(Eq. 9's order)"],
         ["settling time", f"{fmt(m['settling_time'])} s", "+-0.5 % of Q_s band"],
         ["pressure loss", f"{fmt(m['pressure_loss'] / 1e6)} MPa", "P_s - max(P_L1, P_L2)"],
+        ["friction dead band before the step", f"{fmt(band[0])} .. {fmt(band[1])} %",
+         "signed error at the static equilibria holding -F, +F (fd.steady_state, 50:50, "
+         "both loads 10 MPa)"],
     ], left_cols=1, classes=["", "sim", ""])
 
 
@@ -115,7 +125,7 @@ def house_of_quality_section(ctx: Context) -> dict:
     rep.figure(plot_hoq(hoq, ctx.figs / "hoq.png"),
                "Computed House of Quality (one-at-a-time, +-10 %) beside the paper's Table 1.")
     d = hoq.to_dict()
-    rep.raw(f"<pre>{hoq.to_text()}</pre>")
+    rep.raw(f"<pre>{esc(hoq.to_text())}</pre>")
     ag = d.get("agreement", {})
     rep.p("Agreement with Table 1: " + ", ".join(f"{k} = {fmt(v)}" for k, v in ag.items()
                                                  if isinstance(v, (int, float))), "sim")

@@ -100,14 +100,20 @@ class LoadContext:
     Attributes
     ----------
     design : ValveDesign
-        The design as the scenario's hardware realises it (its ``Cd`` and ``rho`` size
-        the load orifices).
+        The design as the scenario's hardware realises it (its ``Cd`` sizes the load
+        orifices).
     q_branch : float
-        Nominal flow of this branch [m^3/s]: half the source flow.
+        Flow of this branch [m^3/s] the load is sized for (half the source flow at
+        50:50; the valve's own share at another ratio).
+    rho : float or None
+        Oil density of the run [kg/m^3] (at its temperature; None: the design's rated
+        ``rho``), so that the loads sit at their pressure whatever the oil temperature,
+        as a test engineer sets them by their gauges.
     """
 
     design: ValveDesign
     q_branch: float
+    rho: float | None = None
 
 
 @dataclass(frozen=True)
@@ -196,7 +202,7 @@ class OrificeLoad(Load):
 
     def signals(self, ctx: LoadContext) -> LoadSignals:
         d = ctx.design
-        a = load_orifice_area(ctx.q_branch, self.P_L, d.Cd, d.rho)
+        a = load_orifice_area(ctx.q_branch, self.P_L, d.Cd, d.rho if ctx.rho is None else ctx.rho)
         a_l: Signal = Constant(a)
         if self.P_L_after is not None:
             a_l = Step(self.step_time, a, a * math.sqrt(self.P_L / self.P_L_after))

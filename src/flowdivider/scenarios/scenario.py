@@ -40,6 +40,7 @@ from flowdivider.errors import ParameterError
 from flowdivider.scenarios.loads import Load, LoadContext, OrificeLoad, SettingLoad
 from flowdivider.scenarios.signals import Constant, Ramp, Segment, Signal, segments, stepper
 from flowdivider.sizing import Sizing, fixed_orifice_area, size_design
+from flowdivider.steady import desired_shares
 from flowdivider.validate import in_range, positive
 
 SCENARIO_NAMES = ("standard", "rig", "ratio-step")
@@ -105,6 +106,12 @@ class Scenario:
         Length of the record [s].
     dt_out : float
         Output sampling interval [s] (metrics integrate on these samples).
+    dt_late, late_span : float
+        Coarser sampling ``dt_late`` [s] (None: ``10 dt_out``) before the disturbance and
+        from ``late_span`` [s] after it to the end: the valve sits at a steady state or
+        settles slowly there, and the metrics' integrals (``t_cum = 0.2 s`` after the
+        step) lie inside the ``dt_out`` part.  Metrics agree with the uniform ``dt_out``
+        grid to well inside their tolerances (``tests/test_scenarios.py``).
     dt_fine, fine_span : float
         Finer sampling ``dt_fine`` [s] for ``fine_span`` [s] after the disturbance,
         where the fast transient (the first milliseconds of Fig. 5's dip) lives; the
@@ -147,6 +154,16 @@ class Scenario:
     pilot_fraction : float or None
         Pilot-line resistance ``R_pilot`` as a fraction of the design's own groove
         resistance ``R_g`` [-]; None: the design's ``R_pilot``.
+    temperature : float
+        Oil temperature of the run [degC] (default 40, the rated temperature at which a
+        design states its fluid and is sized); it scales density, viscosity and bulk
+        modulus (:func:`flowdivider.model.build_params`), never the geometry.
+    t_max : float or None
+        Longest record [s] a simulation may extend to while its response is not yet
+        steady (:mod:`flowdivider.simulation.steadiness`); None: ``16 t_end``.
+    fixed_record : bool
+        True: the record is exactly ``t_end`` (set whenever ``t_end`` is given as an
+        option); False: ``t_end`` is the first record, extended until steady.
     """
 
     name: str
@@ -167,9 +184,14 @@ class Scenario:
     rotate_time: float = 0.05
     dt_fine: float = 5e-5
     fine_span: float = 0.02
+    dt_late: float | None = None
+    late_span: float = 0.3
     design_changes: tuple[tuple[str, float], ...] = field(default_factory=tuple)
     volume_factor: float = 1.0
     pilot_fraction: float | None = None
+    temperature: float = 40.0
+    t_max: float | None = None
+    fixed_record: bool = False
 
     def __post_init__(self) -> None:
         positive("t_end", self.t_end, "s")
@@ -196,9 +218,23 @@ class Scenario:
         positive("rotate_time", self.rotate_time, "s")
         in_range("dt_fine", self.dt_fine, 0.0, self.dt_out, low_open=True, unit="s")
         in_range("fine_span", self.fine_span, 0.0, self.t_end, unit="s")
+        if self.dt_late is not None:
+            in_range("dt_late", self.dt_late, self.dt_out, self.t_end / 10.0, low_open=False,
+                     unit="s")
+        positive("late_span", self.late_span, "s")
         positive("volume_factor", self.volume_factor)
         if self.pilot_fraction is not None:
             in_range("pilot_fraction", self.pilot_fraction, 0.0, 10.0)
+        in_range("temperature", self.temperature, -30.0, 120.0, low_open=False, unit="degC")
+        if self.t_max is not None:
+            in_range("t_max", self.t_max, self.t_end, 3600.0, low_open=False, unit="s")
+
+    @property
+    def record_limit(self) -> float:
+        """The longest record [s]: ``t_end`` if fixed, else ``t_max`` (``16 t_end``)."""
+        if self.fixed_record:
+            return self.t_end
+        return self.t_max if self.t_max is not None else 16.0 * self.t_end
 
     def with_options(self, **options: Any) -> Scenario:
         """A copy with options changed (unknown names refused)."""
@@ -207,6 +243,10 @@ class Scenario:
         if bad:
             raise ParameterError(
                 f"unknown scenario option(s) {', '.join(bad)}; known: {', '.join(sorted(known))}")
+        if options.get("t_end") is not None and "fixed_record" not in options:
+            options = {**options, "fixed_record": True}  # an explicit record is kept
+        elif "t_end" in options and options["t_end"] is None:
+            options = {k: v for k, v in options.items() if k != "t_end"}
         return replace(self, **options)
 
     def to_dict(self) -> dict[str, Any]:
@@ -243,21 +283,37 @@ class Scenario:
         return Ramp(ts, ts + self.rotate_time, self.phi_frac, self.phi_frac_after)
 
     def output_times(self) -> np.ndarray:
-        """Output grid [s]: every ``dt_out``, plus every ``dt_fine`` for ``fine_span``
-        after the disturbance (a fresh copy of a grid computed once per scenario)."""
-        return self._output_grid.copy()
+        """Output grid [s] (see the attributes ``dt_out``, ``dt_fine``, ``dt_late``),
+        computed once per scenario and shared read-only by every run of it."""
+        return self._output_grid
 
     @cached_property
     def _output_grid(self) -> np.ndarray:
-        ts = self.step_time
-        n = int(round(self.t_end / self.dt_out))
-        t_out = np.linspace(0.0, self.t_end, n + 1)
-        t1 = min(ts + self.fine_span, self.t_end)
-        fine = np.linspace(ts, t1, int(round((t1 - ts) / self.dt_fine)) + 1)
-        t_out = np.unique(np.concatenate([t_out, fine]))
-        # the two grids meet at rounding distance (0.417 and 0.41700000000000004):
+        ts, te = self.step_time, self.t_end
+        dt_late = 10.0 * self.dt_out if self.dt_late is None else self.dt_late
+
+        def span(a: float, b: float, dt: float) -> np.ndarray:
+            return np.linspace(a, b, max(int(round((b - a) / dt)), 1) + 1) if b > a else \
+                np.array([a])
+
+        t_mid = min(ts + self.late_span, te)
+        parts = [span(0.0, ts, dt_late), span(ts, t_mid, self.dt_out),
+                 span(t_mid, te, dt_late),
+                 span(ts, min(ts + self.fine_span, te), self.dt_fine)]
+        t_out = np.unique(np.concatenate(parts))
+        # the grids meet at rounding distance (0.417 and 0.41700000000000004):
         # keep one of each such pair, so that times stay distinct in every export
-        return t_out[np.concatenate(([True], np.diff(t_out) > 1e-9 * self.t_end))]
+        t_out = t_out[np.concatenate(([True], np.diff(t_out) > 1e-9 * te))]
+        t_out.flags.writeable = False  # shared by every run of the scenario
+        return t_out
+
+    def _signals(self, d: ValveDesign, loads, qs: float, q1: float, q2: float,
+                 rho: float | None = None):
+        """The six model inputs with each load sized for its branch flow [m^3/s] at the
+        run's density ``rho`` [kg/m^3]."""
+        l1, l2 = (ld.signals(LoadContext(design=d, q_branch=q, rho=rho))
+                  for ld, q in zip(loads, (q1, q2), strict=True))
+        return (Constant(qs), self.rotation(), l1.A_L, l2.A_L, l1.Pc_cmd, l2.Pc_cmd)
 
     # ------------------------------------------------------------------ build
     def prepare(self, design: ValveDesign | None = None, effects: m.Effects | None = None,
@@ -275,10 +331,23 @@ class Scenario:
             A_o = fixed_orifice_area(d, qs / 2.0, self.dP_fixed)
         loads = self.loads(d)
         p = m.build_params(d, effects, sizing=s, A_o1=A_o, A_o2=A_o,
-                           tau_load=_model_tau_load(loads, self.tau_load))
-        ctx = LoadContext(design=d, q_branch=qs / 2.0)
-        l1, l2 = (ld.signals(ctx) for ld in loads)
-        signals = (Constant(qs), self.rotation(), l1.A_L, l2.A_L, l1.Pc_cmd, l2.Pc_cmd)
+                           tau_load=_model_tau_load(loads, self.tau_load),
+                           temperature=self.temperature)
+        # each load sized for its own branch flow at the scenario's ratio (Eq. 6), so
+        # that at any phi_frac both loads start at their pressure (paper Sec. 4 defines
+        # the standard test by its load pressures)
+        s1, s2 = desired_shares(self.phi_frac, float(p[m.P_AO1] / p[m.P_AO2]))
+        q1, q2 = qs * s1, qs * s2
+        rho = float(p[m.P_RHO])
+        signals = self._signals(d, loads, qs, q1, q2, rho)
+        if self.load == "orifice" and abs(q1 - q2) > 1e-9 * qs:
+            # off 50:50 the valve's own ratio differs from Eq. 6 (bypass, entrance
+            # losses, flow forces): size the orifices on the flows it really delivers,
+            # as a test engineer sets the loads by their gauges (two passes suffice:
+            # the flows hardly depend on the load pressures)
+            for _ in range(2):
+                q1, q2 = _initial_load_flows(p, signals)
+                signals = self._signals(d, loads, qs, q1, q2, rho)
         return Prepared(
             scenario=self, design=d, sizing=s, p=p, signals=signals,
             segs=segments(signals, self.t_end), t_out=self.output_times(),
@@ -286,6 +355,15 @@ class Scenario:
             phi_frac_desired=self.phi_frac if self.phi_frac_after is None
             else self.phi_frac_after,
             cda_ratio=float(p[m.P_AO1] / p[m.P_AO2]), qs=float(qs), loads=loads)
+
+
+def _initial_load_flows(p: np.ndarray, signals) -> tuple[float, float]:
+    """Load flows ``Q_L1, Q_L2`` [m^3/s] of the static equilibrium at ``t = 0``."""
+    from flowdivider.steady import static_equilibrium
+
+    u0 = np.array([sg.right(0.0) for sg in signals])
+    out = m.outputs(static_equilibrium(p, u0), p, u0)
+    return float(out[m.O_QL1]), float(out[m.O_QL2])
 
 
 def _model_tau_load(loads: tuple[Load, ...], default: float) -> float:
@@ -310,13 +388,14 @@ def standard_test(**options: Any) -> Scenario:
 
     ``phi = phi0/2``, ``Q_s = 1e-3 m^3/s``, both load orifices sized so both load
     pressures are 10 MPa at steady state; at ``t = 0.4 s`` branch 1's load orifice is
-    reduced so that its steady load pressure becomes 15 MPa.  Recorded to 1.0 s.
+    reduced so that its steady load pressure becomes 15 MPa.  First record 2.0 s (extended
+    until steady, :mod:`flowdivider.simulation.steadiness`).
     """
     base = Scenario(
         name="standard",
         description="paper Sec. 4 standard test: phi = phi0/2, Qs = 1e-3 m^3/s, both loads "
                     "10 MPa, branch-1 load orifice reduced at 0.4 s so PL1 -> 15 MPa",
-        t_end=1.0, dt_out=1e-3, step_time=0.4, phi_frac=0.5, Qs=1e-3, load="orifice",
+        t_end=2.0, dt_out=1e-3, step_time=0.4, phi_frac=0.5, Qs=1e-3, load="orifice",
         PL1_after=15.0e6)
     return base.with_options(**options) if options else base
 
@@ -324,7 +403,8 @@ def standard_test(**options: Any) -> Scenario:
 #: assumed hardware of the paper's test rig (Sec. 5): external plumbing and drilled
 #: measurement ports enlarge every volume ("greatly increased the involved volumes"),
 #: and the long pilot line adds a resistance in series with each bridge.  Values are
-#: assumptions (the paper gives none), calibrated against Tables 4-5 in the report.
+#: assumptions (the paper gives none); the volumes do not move a stuck spool's %E_ss, so
+#: the report's calibration keeps them and fits the friction and the pilot line.
 RIG_VOLUME_FACTOR = 5.0
 RIG_PILOT_FRACTION = 0.2
 
@@ -336,9 +416,10 @@ def rig_test(dP_fixed: float = 427e3, dP_L: float = 1640e3, *, Qs: float = 4.99e
              design: ValveDesign | None = None, **options: Any) -> Scenario:
     """The experimental circuit of Sec. 5 (Fig. 8) and its step test (Figs. 9-10).
 
-    The branch-1 load is bypassed at 0.5 s and the record runs to 3 s: with the rig's
-    low fixed-orifice drops (0.15-1.5 MPa instead of the design's 7 MPa) the bridges
-    drive the spool an order of magnitude more slowly than in the standard test.
+    The branch-1 load is bypassed at 0.5 s and the first record is 3 s (extended until
+    steady, to 6 s at 154 and 430 kPa): with the rig's low fixed-orifice drops
+    (0.15-1.5 MPa instead of the design's 7 MPa) the bridges drive the spool an order of
+    magnitude more slowly than in the standard test.
 
     Parameters
     ----------

@@ -28,7 +28,7 @@ from flowdivider.scenarios.scenario import Prepared, Scenario, standard_test
 from flowdivider.simulation.postprocess import load_flows, series, summaries, to_result
 from flowdivider.simulation.reference import ATOL, RTOL
 from flowdivider.simulation.result import BatchResult, RunStatus, run_stats
-from flowdivider.simulation.run import check_backend, initial_state, integrate
+from flowdivider.simulation.run import check_backend, initial_state, integrate, until_steady
 from flowdivider.steady import static_equilibrium
 
 
@@ -67,14 +67,16 @@ class _Collector:
                 self.fail(i, RunStatus.REFUSED, str(exc))
         return preps
 
-    def store(self, idx: list[int], preps: list[Prepared], Y: np.ndarray,
-              UO: list[tuple[np.ndarray, np.ndarray]], stats: list[dict]) -> None:
-        """Summarise finished runs (one call for all; one per run only if that fails)."""
+    def _summarise(self, idx: list[int], preps: list[Prepared], Y,
+                   UO: list[tuple[np.ndarray, np.ndarray]], stats: list[dict]) -> list:
+        """Summaries of runs on one grid (one call for all; one per run only if that
+        fails, recording the failures; their rows are None)."""
         UU = np.stack([u for u, _ in UO])
         OUT = np.stack([o for _, o in UO])
+        Y = np.asarray(Y)
         opt = self.opt
         try:
-            rows = summaries(preps, Y, OUT, UU, opt.backend, stats, opt.metrics)
+            return summaries(preps, Y, OUT, UU, opt.backend, stats, opt.metrics)
         except (ParameterError, SolverError):  # find the run(s) at fault
             rows = []
             for r in range(len(idx)):
@@ -84,12 +86,26 @@ class _Collector:
                 except (ParameterError, SolverError) as exc:
                     self.fail(idx[r], RunStatus.POSTPROCESS_FAILED, str(exc))
                     rows.append(None)
-        for r, (i, s) in enumerate(zip(idx, rows, strict=True)):
-            if s is None:
-                continue
-            self.summaries[i] = s
-            if opt.keep_series:
-                self.results[i] = to_result(preps[r], Y[r], OUT[r], UU[r], s, opt.effects)
+            return rows
+
+    def store(self, idx: list[int], preps: list[Prepared], Ys: Sequence[np.ndarray],
+              UO: list[tuple[np.ndarray, np.ndarray]], stats: list[dict]) -> None:
+        """Summarise finished runs (records may differ in length: one call per length)
+        and keep the results."""
+        groups: dict[int, list[int]] = {}
+        for r, Y in enumerate(Ys):
+            groups.setdefault(len(Y), []).append(r)
+        for rs in groups.values():
+            rows = self._summarise([idx[r] for r in rs], [preps[r] for r in rs],
+                                   [Ys[r] for r in rs], [UO[r] for r in rs],
+                                   [stats[r] for r in rs])
+            for r, s in zip(rs, rows, strict=True):
+                if s is None:
+                    continue
+                self.summaries[idx[r]] = s
+                if self.opt.keep_series:
+                    self.results[idx[r]] = to_result(preps[r], Ys[r], UO[r][1], UO[r][0],
+                                                     s, self.opt.effects)
 
     def result(self) -> BatchResult:
         return BatchResult(self.summaries, self.results, self.status, self.messages)
@@ -109,7 +125,9 @@ def simulate_batch(designs: Sequence[ValveDesign], scenario: Scenario | None = N
     (refused by sizing, no equilibrium, solver failure) is reported in
     ``status``/``messages`` (:class:`~flowdivider.simulation.result.RunStatus`) and the
     rest of the batch completes.  Each summary is what ``simulate(design, scenario,
-    backend).summary()`` gives (the same post-processing code).
+    backend).summary()`` gives (the same post-processing code), records included: a
+    run that is not steady at the scenario's ``t_end`` is continued over longer records
+    (only those runs, together) until steady or at ``record_limit``.
 
     Parameters
     ----------
@@ -164,7 +182,13 @@ def _run_reference(acc: _Collector, i: int, prep: Prepared) -> None:
     except (ParameterError, SolverError) as exc:
         acc.fail(i, RunStatus.SOLVER_FAILED, str(exc))
         return
-    acc.store([i], [prep], Y[None], [series(prep, Y)], [stats])
+    got = until_steady([prep], [Y], [stats], "scipy", acc.opt.rtol, acc.opt.atol,
+                       outputs=series)[0]
+    if isinstance(got, str):
+        acc.fail(i, RunStatus.SOLVER_FAILED, got)
+        return
+    prep, Y, stats, UO = got
+    acc.store([i], [prep], [Y], [UO], [stats])
 
 
 @contextmanager
@@ -216,10 +240,19 @@ def _fast_launch(acc: _Collector, preps: dict[int, Prepared], executor) -> _Job 
     opt = acc.opt
 
     def work():
+        # the chunk, then its runs that are not yet steady continued (only those)
         b = run_fast_batch(Y0[run], P[run], [p.segs for p in runs], runs[0].t_out, opt.rtol,
                            opt.atol, parallel=opt.parallel)
-        return b, [outputs(p, b.Y[j]) if b.status[j] == 0 else None
-                   for j, p in enumerate(runs)]
+        good = [j for j in range(len(runs)) if b.status[j] == 0]
+        stats = [run_stats(n_steps=int(b.n_steps[j]), n_rejected=int(b.n_rejected[j]),
+                           n_jac=int(b.n_jac[j]), n_segments=len(runs[j].segs))
+                 for j in good]
+        got = until_steady([runs[j] for j in good], [b.Y[j] for j in good], stats, "fast",
+                           opt.rtol, opt.atol, opt.parallel, outputs) if good else []
+        done: list = [str(b.messages[j]) for j in range(len(runs))]
+        for j, g in zip(good, got, strict=True):
+            done[j] = g
+        return done
 
     return _Job([idx[k] for k in run], runs, executor.submit(work))
 
@@ -228,18 +261,15 @@ def _fast_collect(acc: _Collector, job: _Job | None) -> None:
     """Record a chunk's failures and store the summaries of its finished runs."""
     if job is None:
         return
-    b, uo = job.future.result()
+    done = job.future.result()
     good = []
     for j, i in enumerate(job.idx):
-        if b.status[j] != 0:
-            acc.fail(i, RunStatus.SOLVER_FAILED, b.messages[j])
+        if isinstance(done[j], str):
+            acc.fail(i, RunStatus.SOLVER_FAILED, done[j])
         else:
             good.append(j)
     if not good:
         return
-    stats = [run_stats(n_steps=int(b.n_steps[j]), n_rejected=int(b.n_rejected[j]),
-                       n_jac=int(b.n_jac[j]), n_segments=len(job.preps[j].segs))
-             for j in good]
-    Y = b.Y if len(good) == len(job.idx) else b.Y[good]
-    acc.store([job.idx[j] for j in good], [job.preps[j] for j in good], Y,
-              [uo[j] for j in good], stats)
+    acc.store([job.idx[j] for j in good], [done[j][0] for j in good],
+              [done[j][1] for j in good], [done[j][3] for j in good],
+              [done[j][2] for j in good])

@@ -25,6 +25,7 @@ import numpy as np
 from numba.extending import register_jitable
 
 from flowdivider.model import (
+    JAC_PATTERN,
     N_INPUTS,
     N_OUTPUTS,
     N_STATES,
@@ -88,7 +89,7 @@ def model_rhs(t, y, p, u, out, dy):
 
 #: the compiled Rodas4 integrator of the valve model
 MODEL_INTEGRATOR = make_integrator(model_rhs, N_STATES, N_INPUTS, N_OUTPUTS, key=VALVE_KEY,
-                                   name="flowdivider model")
+                                   name="flowdivider model", sparsity=JAC_PATTERN)
 
 
 def run_fast(y0: np.ndarray, p: np.ndarray, segs: list[Segment], t_out: np.ndarray,

@@ -129,6 +129,71 @@ def _metric_rows(preps: Sequence[Prepared], OUT: np.ndarray, UU: np.ndarray,
     return out
 
 
+def steadiness_rows(preps: Sequence[Prepared], Y: np.ndarray, OUT: np.ndarray,
+                    UU: np.ndarray) -> list:
+    """The steady check (:func:`~flowdivider.simulation.steadiness.check_steadiness_rows`:
+    spool at rest, no drift of the Eq. 8 error) of runs on one grid; only the load flows
+    of ``OUT`` are read."""
+    from flowdivider.simulation.steadiness import check_steadiness_rows, eq8_error
+    from flowdivider.steady import desired_shares
+
+    p0 = preps[0]
+    keys = {(p.phi_frac_desired, p.cda_ratio) for p in preps}
+    share = {k: desired_shares(*k) for k in keys}
+    shares = np.array([share[(p.phi_frac_desired, p.cda_ratio)] for p in preps])
+    E8 = eq8_error(OUT[:, :, m.O_QL1], OUT[:, :, m.O_QL2], UU[:, :, m.U_QS],
+                   shares[:, :1], shares[:, 1:])
+    return check_steadiness_rows(p0.t_out, E8, p0.step_time, Y[:, :, m.S_V])
+
+
+def verdicts(preps: Sequence[Prepared], Y: np.ndarray, OUT: np.ndarray, UU: np.ndarray
+             ) -> list[tuple[bool, bool]]:
+    """``(steady, stable)`` of runs on one grid, cheaply (no metrics): the steady check
+    and, only for runs that are not steady, the oscillation check of :func:`summaries`.
+    The continuation of records (:func:`~flowdivider.simulation.run.until_steady`)
+    decides on these."""
+    rows = steadiness_rows(preps, Y, OUT, UU)
+    t, ts = preps[0].t_out, preps[0].step_time
+    after = t > ts
+    t_after = ts + 0.5 * (t[-1] - ts)
+    out = []
+    for r, (st, p) in enumerate(zip(rows, preps, strict=True)):
+        if st.steady:
+            out.append((True, True))
+            continue
+        e = OUT[r, after, m.O_QL1] - OUT[r, after, m.O_QL2]
+        osc = oscillation(t[after], e, t_after, OSCILLATION_FLOOR * p.qs)
+        out.append((False, not osc["oscillating"]))
+    return out
+
+
+def _steadiness_rows(preps: Sequence[Prepared], Y: np.ndarray, OUT: np.ndarray,
+                     UU: np.ndarray, metrics: list[dict]) -> list[dict]:
+    """:func:`steadiness_rows` as dicts; with metrics, ``metrics["steady"]`` becomes the
+    check and the metrics' own settling-band test together (a record is steady only if
+    both say so)."""
+    rows = steadiness_rows(preps, Y, OUT, UU)
+    out = []
+    for st, mt in zip(rows, metrics, strict=True):
+        d = st.to_dict()
+        if mt and not mt["steady"]:  # the settling-band test of the metrics failed
+            d["steady"] = False
+            d["reason"] = "; ".join(filter(None, (
+                "the flow error is still outside the settling band in the steady-state "
+                "window", d["reason"])))
+        if mt:
+            mt["steady"] = d["steady"]
+        out.append(d)
+    return out
+
+
+def _record(prep: Prepared, t: np.ndarray) -> dict:
+    """The record a run used [s]: its length, whether it was fixed, and the limit."""
+    sc = prep.scenario
+    return {"t_end": float(t[-1]), "fixed": bool(sc.fixed_record),
+            "limit": float(sc.record_limit)}
+
+
 def summaries(preps: Sequence[Prepared], Y: np.ndarray, OUT: np.ndarray, UU: np.ndarray,
               backend: str, stats: Sequence[dict], with_metrics: bool = True) -> list[dict]:
     """The summary (``SimulationResult.summary()``) of each of several runs at once.
@@ -159,6 +224,7 @@ def summaries(preps: Sequence[Prepared], Y: np.ndarray, OUT: np.ndarray, UU: np.
     pre, tail = settled_windows(t, ts)
     initial, final = _settled_rows(Y, OUT, UU, pre), _settled_rows(Y, OUT, UU, tail)
     metrics = _metric_rows(preps, OUT, UU, final) if with_metrics else [{} for _ in preps]
+    steadiness = _steadiness_rows(preps, Y, OUT, UU, metrics)
     after = t > ts
     t_after = ts + 0.5 * (t[-1] - ts)
     E = OUT[:, after, m.O_QL1] - OUT[:, after, m.O_QL2]
@@ -168,6 +234,7 @@ def summaries(preps: Sequence[Prepared], Y: np.ndarray, OUT: np.ndarray, UU: np.
         out.append({"scenario": p.scenario.name, "backend": backend, "metrics": metrics[r],
                     "initial": initial[r], "final": final[r],
                     "stable": not osc["oscillating"], "oscillation": osc,
+                    "steadiness": steadiness[r], "record": _record(p, t),
                     "stats": stats[r]})
     return out
 
@@ -179,7 +246,8 @@ def to_result(prep: Prepared, Y: np.ndarray, out: np.ndarray, U: np.ndarray,
         t=prep.t_out, Y=Y, out=out, U=U, design=prep.design, scenario=prep.scenario,
         backend=summary["backend"], metrics=summary["metrics"], initial=summary["initial"],
         final=summary["final"], stable=summary["stable"], oscillation=summary["oscillation"],
-        stats=summary["stats"], effects=effects)
+        stats=summary["stats"], effects=effects, steadiness=summary["steadiness"],
+        record=summary["record"])
 
 
 def finish(prep: Prepared, Y: np.ndarray, backend: str, stats: dict,

@@ -73,15 +73,19 @@ _RUN_STATUS_MESSAGES = {
 
 @dataclass(frozen=True)
 class SimulationResult:
-    """States ``Y`` (n, 11), algebraic outputs ``out`` (n, 22) and inputs ``U`` (n, 6) at ``t``.
+    """States ``Y`` (n, 12), algebraic outputs ``out`` (n, 22) and inputs ``U`` (n, 6) at ``t``.
 
-    Every state (``x, v, Ps, Pa1, Pa2, PL1, PL2, Pb1, Pb2, Pc1, Pc2``), output
+    Every state (``x, v, Ps, Pa1, Pa2, PL1, PL2, Pb1, Pb2, Pc1, Pc2, z``), output
     (``QL1, QL2, Q_o1, Q_v1, Q_sb1, ... F_flow, F_fric``) and input (``Qs, phi_frac,
     A_L1, A_L2, Pc1_cmd, Pc2_cmd``) is an attribute by name, SI units.  ``metrics`` is
     the dict of the paper's error metrics (Eqs. 7-14) and ``pressure_loss``; ``initial``
     and ``final`` the settled values before the disturbance and at the end;
     ``stable`` and ``oscillation`` the oscillation check of ``Q_L1 - Q_L2`` over the
-    second half of the record after the disturbance.
+    second half of the record after the disturbance.  ``steadiness`` is the steady check
+    of the record's end (:mod:`~flowdivider.simulation.steadiness`: spool at rest, no
+    drift of ``%E_ss``; ``metrics["steady"]`` is its verdict together with the metrics'
+    settling-band test) and ``record`` the record used: ``t_end`` [s], ``fixed`` (an
+    explicit ``t_end``) and ``limit`` (the longest record the run could extend to, s).
 
     ``stats`` has the same keys on every backend (:data:`STATS_KEYS`; a value the
     backend cannot tell is None):
@@ -116,6 +120,8 @@ class SimulationResult:
     oscillation: dict = field(default_factory=dict)
     stats: dict = field(default_factory=dict)
     effects: Any = None
+    steadiness: dict = field(default_factory=dict)
+    record: dict = field(default_factory=dict)
 
     def __getattr__(self, name: str) -> np.ndarray:
         # only called when normal lookup fails: states, outputs and inputs by name
@@ -161,6 +167,8 @@ class SimulationResult:
             "final": self.final,
             "stable": bool(self.stable),
             "oscillation": self.oscillation,
+            "steadiness": self.steadiness,
+            "record": self.record,
             "stats": self.stats,
         }
 

@@ -140,7 +140,33 @@ STATUS_MESSAGES = {
 
 
 # ---------------------------------------------------------------- the integrator
-def _stage_functions(rhs, suffix: str):
+def column_groups(pattern: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Columns of a Jacobian sparsity ``pattern`` (n, n) grouped so that no two columns
+    of a group share a row (greedy colouring, Curtis, Powell & Reid, *J. Inst. Maths
+    Applics* 13, 1974): one forward difference per group gives all its columns.
+
+    Returns ``(groups, mask)``: ``groups`` (n_groups, n) the column indices of each
+    group, padded with -1; ``mask`` (n, n) uint8, the pattern.
+    """
+    P = np.asarray(pattern, dtype=bool)
+    n = P.shape[0]
+    if P.shape != (n, n):
+        raise ValueError(f"pattern must be square, got shape {P.shape}")
+    groups: list[list[int]] = []
+    for j in range(n):
+        for g in groups:
+            if not any(np.any(P[:, j] & P[:, k]) for k in g):
+                g.append(j)
+                break
+        else:
+            groups.append([j])
+    G = np.full((len(groups), n), -1, dtype=np.int64)
+    for r, g in enumerate(groups):
+        G[r, :len(g)] = g
+    return G, P.astype(np.uint8)
+
+
+def _stage_functions(rhs, suffix: str, groups: np.ndarray | None, mask: np.ndarray | None):
     """The compiled pieces that call ``rhs``: segment start, Jacobian, one step.
 
     One factory for the three closures (each under 50 lines): they share ``rhs`` and
@@ -149,6 +175,9 @@ def _stage_functions(rhs, suffix: str):
     Each unpacks the :data:`Work` fields it uses into locals first: the loops then
     index plain arrays (no reference counting of tuple members inside them)."""
     jit = tagged(suffix, register_jitable)
+    dense = groups is None
+    if dense:  # placeholders numba can type (never read)
+        groups, mask = np.zeros((1, 1), dtype=np.int64), np.zeros((1, 1), dtype=np.uint8)
 
     @jit
     def start(t0, t1, T, U, p, w, o, info):
@@ -171,7 +200,7 @@ def _stage_functions(rhs, suffix: str):
     def jacobian(t, t0, tstop, T, U, p, w, o, ramp, info):
         """``w.J`` by forward differences and ``w.ft = df/dt`` (0 unless ``ramp``);
         leaves ``w.u`` at the inputs at ``t``."""
-        y, f0, ft, ftmp, J, u, out = w.y, w.f0, w.ft, w.ftmp, w.J, w.u, w.out
+        y, f0, ft, ftmp, ytmp, J, u, out = w.y, w.f0, w.ft, w.ftmp, w.ytmp, w.J, w.u, w.out
         jscale = o.jscale
         n = y.size
         interp_inputs(t, T, U, u)
@@ -186,16 +215,39 @@ def _stage_functions(rhs, suffix: str):
             interp_inputs(t, T, U, u)
         else:
             fill(ft, 0.0)
-        for j in range(n):
-            yj = y[j]
-            dj = SQRT_EPS * max(abs(yj), jscale[j])
-            y[j] = yj + dj
-            dj = y[j] - yj
+        if dense:  # one forward difference per state
+            for j in range(n):
+                yj = y[j]
+                y[j] = yj + SQRT_EPS * max(abs(yj), jscale[j])
+                dj = y[j] - yj
+                rhs(t, y, p, u, out, ftmp)
+                y[j] = yj
+                for i in range(n):
+                    J[i, j] = (ftmp[i] - f0[i]) / dj
+            info[I_NFEV] += n
+            info[I_NJAC] += 1
+            return
+        # one forward difference per column group (columns of a group share no row,
+        # so each entry is the same number a difference of its column alone gives)
+        n_groups, width = groups.shape
+        for g in range(n_groups):
+            for k in range(width):
+                j = groups[g, k]
+                if j < 0:
+                    break
+                yj = y[j]
+                ytmp[j] = yj  # saved
+                y[j] = yj + SQRT_EPS * max(abs(yj), jscale[j])
             rhs(t, y, p, u, out, ftmp)
-            y[j] = yj
-            for i in range(n):
-                J[i, j] = (ftmp[i] - f0[i]) / dj
-        info[I_NFEV] += n
+            for k in range(width):
+                j = groups[g, k]
+                if j < 0:
+                    break
+                dj = y[j] - ytmp[j]
+                y[j] = ytmp[j]
+                for i in range(n):
+                    J[i, j] = (ftmp[i] - f0[i]) / dj if mask[i, j] else 0.0
+        info[I_NFEV] += n_groups
         info[I_NJAC] += 1
 
     @jit
@@ -369,7 +421,8 @@ class Integrator:
 
 def make_integrator(rhs, n_states: int, n_inputs: int, n_out: int = 1, *,
                     time_dependent: bool = False, cache: bool = True,
-                    key: float = 0.0, name: str = "") -> Integrator:
+                    key: float = 0.0, name: str = "",
+                    sparsity: np.ndarray | None = None) -> Integrator:
     """Compile a Rodas4 integrator for ``rhs`` (see the module docstring for the method).
 
     Parameters
@@ -392,12 +445,24 @@ def make_integrator(rhs, n_states: int, n_inputs: int, n_out: int = 1, *,
         integrator's own sources into the cache key, so editing either recompiles.
     name : str
         For messages.
+    sparsity : (n_states, n_states) bool array, optional
+        Structural nonzeros of ``d rhs / d y`` (row: derivative, column: state), a
+        superset of every entry that can be nonzero.  The finite-difference Jacobian then
+        perturbs whole groups of structurally independent columns at once
+        (:func:`column_groups`): the same matrix for fewer ``rhs`` calls (and the
+        integrator's ``n_states`` is then fixed).  Default: dense, one call per state.
     """
     n_out = max(int(n_out), 1)
+    n = int(n_states)
+    groups = mask = None
+    if sparsity is not None:
+        groups, mask = column_groups(sparsity)
+        if mask.shape != (n, n):
+            raise ValueError(f"sparsity must be ({n}, {n}), got {mask.shape}")
     full_key = combine_keys(float(key), CORE_KEY)
     suffix = tag(getattr(rhs, "__module__", ""), getattr(rhs, "__qualname__", repr(rhs)),
-                 full_key)
-    start, jacobian, step = _stage_functions(rhs, suffix)
+                 full_key, None if mask is None else mask.tobytes())
+    start, jacobian, step = _stage_functions(rhs, suffix, groups, mask)
     segment = _segment_function(rhs, suffix, start, jacobian, step)
     kernel = _kernel(suffix, segment, n_out, full_key, cache)
     return Integrator(kernel, int(n_states), int(n_inputs), bool(time_dependent),

@@ -5,11 +5,19 @@ numba inside a compiled Rosenbrock (Rodas4) integrator; ``"scipy"`` is scipy's
 ``solve_ivp`` (Radau) on the plain Python model, the trusted reference.  Both
 integrate the same :func:`flowdivider.model.model_eval`, start from the static
 equilibrium of the inputs at ``t = 0`` and restart at every input discontinuity.
+
+A run ends when its response is steady (:mod:`~flowdivider.simulation.steadiness`) or at
+the scenario's ``record_limit``, whichever comes first: it is integrated to the
+scenario's ``t_end`` and, while not steady (and not oscillating, which no longer record
+cures), continued from its last state over a record twice as long (capped at
+``record_limit``).  An explicit ``t_end`` (``scenario.fixed_record``) fixes the record.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
+from dataclasses import replace
 
 import numpy as np
 
@@ -17,6 +25,7 @@ from flowdivider import model as m
 from flowdivider.design import ValveDesign
 from flowdivider.errors import ParameterError, SolverError
 from flowdivider.scenarios.scenario import Prepared, Scenario, standard_test
+from flowdivider.scenarios.signals import segments
 from flowdivider.simulation.postprocess import finish
 from flowdivider.simulation.reference import ATOL, RTOL, run_reference
 from flowdivider.simulation.result import SimulationResult, run_stats
@@ -80,6 +89,114 @@ def integrate(prep: Prepared, y0: np.ndarray, backend: str, rtol: float = RTOL,
                             n_segments=len(prep.segs), wall_time=wall)
 
 
+def needs_longer_record(prep: Prepared, steady: bool, stable: bool) -> bool:
+    """True if a run should be continued: not steady, not oscillating (a sustained
+    oscillation does not settle with a longer record), its record not fixed and shorter
+    than the scenario's ``record_limit``."""
+    sc = prep.scenario
+    return (not steady and stable and not sc.fixed_record
+            and prep.t_out[-1] < sc.record_limit * (1.0 - 1e-9))
+
+
+def longer_record(prep: Prepared) -> tuple[Prepared, Prepared]:
+    """The run ``prep`` with its record doubled (capped at ``record_limit``).
+
+    Returns ``(whole, piece)``: the whole longer record (its scenario's ``t_end`` the new
+    length, ``t_max`` the old limit, so the limit stays) and the piece to integrate,
+    from the old end (its first output time) to the new one.
+    """
+    sc = prep.scenario
+    t_old = float(prep.t_out[-1])
+    t_new = min(2.0 * t_old, sc.record_limit)
+    sc2 = replace(sc, t_end=t_new, t_max=sc.record_limit)
+    grid = sc2.output_times()
+    new = grid[grid > t_old + 1e-9 * t_new]
+    whole = replace(prep, scenario=sc2, segs=segments(prep.signals, t_new),
+                    t_out=np.concatenate([prep.t_out, new]))
+    piece = replace(whole, segs=segments(prep.signals, t_new, t_start=t_old),
+                    t_out=np.concatenate([[t_old], new]))
+    return whole, piece
+
+
+def add_stats(a: dict, b: dict) -> dict:
+    """Solver statistics of two consecutive pieces of a run (None stays None)."""
+    return {k: (None if a.get(k) is None or b.get(k) is None else a[k] + b[k])
+            for k in a}
+
+
+def continue_runs(preps: Sequence[Prepared], Ys: Sequence[np.ndarray], backend: str,
+                  rtol: float = RTOL, atol: np.ndarray | None = None, parallel: bool = True
+                  ) -> list[tuple[Prepared, np.ndarray, dict] | str]:
+    """Continue runs that share an output grid over a record twice as long.
+
+    Each run goes on from its last state (the integrators restart there as at an input
+    discontinuity).  Returns, per run, ``(whole prepared run, whole state history,
+    statistics of the new piece)`` or the failure message.
+    """
+    parts = [longer_record(p) for p in preps]
+    if backend == "scipy" or len(preps) == 1:
+        out: list = []
+        for (whole, piece), Y in zip(parts, Ys, strict=True):
+            try:
+                Yp, st = integrate(piece, Y[-1], backend, rtol, atol)
+            except SolverError as exc:
+                out.append(str(exc))
+                continue
+            out.append((whole, np.concatenate([Y, Yp[1:]]), st))
+        return out
+    from flowdivider.simulation.fast import run_fast_batch
+
+    atol = ATOL if atol is None else np.asarray(atol, dtype=float)
+    b = run_fast_batch(np.array([Y[-1] for Y in Ys]), np.array([p.p for p in preps]),
+                       [pc.segs for _, pc in parts], parts[0][1].t_out, rtol, atol,
+                       parallel=parallel)
+    return [(whole, np.concatenate([Y, b.Y[j][1:]]),
+             run_stats(n_steps=int(b.n_steps[j]), n_rejected=int(b.n_rejected[j]),
+                       n_jac=int(b.n_jac[j]), n_segments=len(piece.segs)))
+            if b.status[j] == 0 else str(b.messages[j])
+            for j, ((whole, piece), Y) in enumerate(zip(parts, Ys, strict=True))]
+
+
+def until_steady(preps: Sequence[Prepared], Ys: Sequence[np.ndarray], stats: Sequence[dict],
+                 backend: str, rtol: float = RTOL, atol: np.ndarray | None = None,
+                 parallel: bool = True, outputs=None) -> list[tuple | str]:
+    """Continue runs that share an output grid, round by round, until each is steady or
+    at its record limit (:func:`needs_longer_record`).
+
+    Each round checks the runs cheaply (:func:`~flowdivider.simulation.postprocess.
+    verdicts`, from the load flows and the spool speed) and continues only those that
+    need it, together (:func:`continue_runs`).  Returns, per run, ``(prepared run, state
+    history, statistics, (U, out))`` or the message of a failed continuation; ``(U,
+    out)`` are ``outputs(prep, Y)`` of the final record (default
+    :func:`~flowdivider.simulation.postprocess.load_flows`; pass ``series`` for every
+    output), computed once: the check of the last round reuses them.
+    """
+    from flowdivider.simulation.postprocess import load_flows, verdicts
+
+    outputs = outputs or load_flows
+    res: list = [(p, Y, st, outputs(p, Y)) for p, Y, st in zip(preps, Ys, stats, strict=True)]
+    # a fixed record, or one at its limit, is never continued: no check needed
+    todo = [r for r, p in enumerate(preps) if needs_longer_record(p, False, True)]
+    while todo:
+        # the check reads v, Q_L1, Q_L2 and Q_s only: stack just the leading columns
+        # that hold them (indices unchanged), not whole histories
+        v = verdicts([res[r][0] for r in todo],
+                     np.stack([res[r][1][:, :m.S_V + 1] for r in todo]),
+                     np.stack([res[r][3][1][:, :max(m.O_QL1, m.O_QL2) + 1] for r in todo]),
+                     np.stack([res[r][3][0][:, :m.U_QS + 1] for r in todo]))
+        todo = [r for r, (steady, stable) in zip(todo, v, strict=True)
+                if needs_longer_record(res[r][0], steady, stable)]
+        if not todo:
+            break
+        got = continue_runs([res[r][0] for r in todo], [res[r][1] for r in todo], backend,
+                            rtol, atol, parallel)
+        for r, g in zip(todo, got, strict=True):
+            res[r] = g if isinstance(g, str) else (
+                g[0], g[1], add_stats(res[r][2], g[2]), outputs(g[0], g[1]))
+        todo = [r for r in todo if not isinstance(res[r], str)]
+    return res
+
+
 def simulate(design: ValveDesign | None = None, scenario: Scenario | None = None,
              backend: str = "fast", *, effects: m.Effects | None = None,
              rtol: float = RTOL, atol: np.ndarray | None = None,
@@ -101,7 +218,9 @@ def simulate(design: ValveDesign | None = None, scenario: Scenario | None = None
     -------
     SimulationResult
         Post-processed by :func:`~flowdivider.simulation.postprocess.finish`, the same
-        summary code as ``simulate_batch``.
+        summary code as ``simulate_batch``.  The record ends when steady or at
+        ``scenario.record_limit`` (module docstring); ``result.record`` says how long
+        it is and ``metrics["steady"]`` whether it is steady.
 
     Raises
     ------
@@ -112,4 +231,17 @@ def simulate(design: ValveDesign | None = None, scenario: Scenario | None = None
     prep = (scenario or standard_test()).prepare(design, effects)
     y0 = initial_state(prep, compiled=backend == "fast")
     Y, stats = integrate(prep, y0, backend, rtol, atol)
-    return finish(prep, Y, backend, stats, effects, metrics)
+    from flowdivider.simulation.postprocess import series, verdicts
+
+    while True:  # until_steady for one run, keeping its series for finish
+        U, out = series(prep, Y)
+        if not needs_longer_record(prep, False, True):
+            break
+        steady, stable = verdicts([prep], Y[None], out[None], U[None])[0]
+        if not needs_longer_record(prep, steady, stable):
+            break
+        got = continue_runs([prep], [Y], backend, rtol, atol)[0]
+        if isinstance(got, str):
+            raise SolverError(got)
+        prep, Y, stats = got[0], got[1], add_stats(stats, got[2])
+    return finish(prep, Y, backend, stats, effects, metrics, U_out=(U, out))

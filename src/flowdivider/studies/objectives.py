@@ -32,6 +32,7 @@ import numpy as np
 
 from flowdivider.design import ValveDesign
 from flowdivider.errors import FlowDividerError, ParameterError
+from flowdivider.fluid import RATED_TEMPERATURE
 from flowdivider.optimize.evaluate import PENALTY, Infeasible
 from flowdivider.optimize.goal import GoalSpec
 
@@ -82,16 +83,27 @@ class DesignEvaluation:
         return np.array([self.steady_state_error, self.dynamic_error, self.pressure_loss])
 
 
-def evaluate_design(design: ValveDesign, scenario=None, backend: str = "fast"
-                    ) -> DesignEvaluation:
-    """Simulate ``scenario`` (default: the standard test) and linearise at the nominal point."""
+def evaluate_design(design: ValveDesign, scenario=None, backend: str = "fast",
+                    temperature: float | None = None) -> DesignEvaluation:
+    """Simulate ``scenario`` (default: the standard test) and linearise at the nominal point.
+
+    ``temperature`` [degC] is the oil temperature of both (default: the scenario's, 40
+    for the standard test); given, it overrides the scenario's.  The design is sized at
+    its rated 40 degC whatever the temperature (:func:`flowdivider.model.build_params`).
+    The linearisation is the conservative sliding one
+    (:mod:`flowdivider.analysis.friction_linear`).
+    """
+    from flowdivider.analysis.linearization import check_temperature
     from flowdivider.analysis.stability import stability
     from flowdivider.scenarios.scenario import standard_test
     from flowdivider.simulation import simulate
 
+    sc = scenario or standard_test()
+    if temperature is not None:
+        sc = sc.with_options(temperature=check_temperature(temperature))
     try:
-        res = simulate(design, scenario or standard_test(), backend=backend)
-        st = stability(design)
+        res = simulate(design, sc, backend=backend)
+        st = stability(design, temperature=sc.temperature)
     except (FlowDividerError, ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
         return DesignEvaluation(ok=False, message=f"{type(exc).__name__}: {exc}")
     m = res.metrics
@@ -176,10 +188,14 @@ class ValveObjective:
     weights: tuple[tuple[str, float], ...] = tuple(DEFAULT_WEIGHTS.items())
     form: str = "absolute"
     vector: bool = False
+    temperature: float = RATED_TEMPERATURE
     spec: GoalSpec = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
+        from flowdivider.analysis.linearization import check_temperature
+
         object.__setattr__(self, "names", tuple(self.names))
+        object.__setattr__(self, "temperature", check_temperature(self.temperature))
         object.__setattr__(self, "spec", goal_spec(dict(self.goals), dict(self.weights),
                                                    self.form))
 
@@ -196,7 +212,8 @@ class ValveObjective:
             d = self.design(x)
         except ParameterError as exc:
             return DesignEvaluation(ok=False, message=str(exc))
-        return evaluate_design(d, get_scenario(self.scenario_name), self.backend)
+        return evaluate_design(d, get_scenario(self.scenario_name), self.backend,
+                               temperature=self.temperature)
 
     def cost(self, ev: DesignEvaluation) -> float:
         """The scalar cost of an evaluation (``PENALTY + violation`` if infeasible)."""
@@ -213,7 +230,8 @@ class ValveObjective:
         return self.spec(ev.vector())
 
     def describe(self) -> str:
-        """Stable text for run configurations (a resume with other goals is refused)."""
+        """Stable text for run configurations (a resume with other goals, or at another
+        oil temperature, is refused)."""
         return (f"names={list(self.names)}, scenario={self.scenario_name!r}, "
                 f"backend={self.backend!r}, spec={self.spec.to_dict()}, vector={self.vector}, "
-                f"base={self.base!r}")
+                f"temperature={self.temperature!r}, base={self.base!r}")

@@ -1,7 +1,7 @@
 """The paper's own numbers, with where each comes from.
 
-Source: Wiens, Burton, Schoenau & Bitner, "Design and optimization of a variable ratio
-flow divider valve" (the project's specification, ``shared/paper``).  Units are SI
+Source: Wiens, Burton, Schoenau & Ruan, "Optimization and experimental verification of a
+variable ratio flow divider valve" (the project's specification, ``shared/paper``).  Units are SI
 except where a field name says otherwise; the tables' ``E_CUDY`` values are in litres
 as printed (``ecudy_L``) and converted to m^3 in ``ecudy``.
 """
@@ -10,8 +10,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-CITATION = ("T. Wiens, R. Burton, G. Schoenau, D. Bitner, 'Design and optimization of a "
-            "variable ratio flow divider valve' (Sections 4-5, Tables 1-5, Figs. 9 and 13)")
+CITATION = ("T. Wiens, R. Burton, G. Schoenau, J. Ruan, 'Optimization and experimental "
+            "verification of a variable ratio flow divider valve' (Sections 4-5, Tables 1-5, "
+            "Figs. 9 and 13)")
 
 #: Table 3: optimised parameters [m, m, Pa, -, -]
 TABLE3 = {"r": 13.3e-3, "b": 1.35e-3, "dPt": 7.91e6, "PoPt": 0.886, "Fo": 0.421}

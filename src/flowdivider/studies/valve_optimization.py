@@ -24,6 +24,7 @@ import numpy as np
 from flowdivider.design import ValveDesign
 from flowdivider.errors import ParameterError
 from flowdivider.files import write_json
+from flowdivider.fluid import RATED_TEMPERATURE
 from flowdivider.studies.objectives import (
     DEFAULT_BOUNDS,
     DEFAULT_GOALS,
@@ -129,7 +130,8 @@ def optimize_valve(*, algorithm: str = "both", names: tuple[str, ...] = tuple(DE
                    backend: str = "fast", budget: int = 400, seed: int = 1,
                    workers: int | None = None, scheduler: str | None = None,
                    out: str | Path | None = None, resume: bool = False,
-                   progress: bool = False, pareto_budget: int = 0) -> ValveOptimization:
+                   progress: bool = False, pareto_budget: int = 0,
+                   temperature: float = RATED_TEMPERATURE) -> ValveOptimization:
     """Minimise Eq. 15's ``max |lambda|`` over ``names`` within ``bounds``.
 
     Parameters
@@ -151,6 +153,10 @@ def optimize_valve(*, algorithm: str = "both", names: tuple[str, ...] = tuple(DE
         As for :func:`flowdivider.optimize.minimize` (``budget`` per algorithm).
     pareto_budget : int
         If ``> 0``, also an NSGA-II front of the three goal objectives.
+    temperature : float
+        Oil temperature [degC] at which every design is simulated and linearised
+        (default the rated 40; the designs are sized at 40 degC).  It is part of the
+        run's configuration: a resume at another temperature is refused.
     """
     if algorithm not in ALGORITHMS:
         raise ParameterError(f"algorithm = {algorithm!r} is not one of {', '.join(ALGORITHMS)}")
@@ -167,7 +173,8 @@ def optimize_valve(*, algorithm: str = "both", names: tuple[str, ...] = tuple(DE
             raise ParameterError(f"goal {k} = {g!r} must be a finite number > 0")
     b = [bounds[n] for n in names]
     obj = ValveObjective(names=names, base=base, scenario_name=scenario, backend=backend,
-                         goals=tuple(goals.items()), weights=tuple(weights.items()), form=form)
+                         goals=tuple(goals.items()), weights=tuple(weights.items()), form=form,
+                         temperature=temperature)
     outp = Path(out) if out else None
     run = dict(budget=budget, seed=seed, workers=workers, scheduler=scheduler, resume=resume,
                progress=progress)
@@ -178,12 +185,12 @@ def optimize_valve(*, algorithm: str = "both", names: tuple[str, ...] = tuple(DE
 
         vec = ValveObjective(names=names, base=base, scenario_name=scenario, backend=backend,
                              goals=tuple(goals.items()), weights=tuple(weights.items()),
-                             vector=True)
+                             vector=True, temperature=obj.temperature)
         pareto = pareto_front(vec, b, 3, out=(outp / "pareto") if outp else None,
                               **{**run, "budget": pareto_budget})
     config = {"algorithm": algorithm, "budget": budget, "seed": seed, "goals": goals,
               "weights": weights, "form": form, "bounds": bounds, "scenario": scenario,
-              "backend": backend}
+              "backend": backend, "temperature": obj.temperature}
     result = _summarise(obj, runs, pareto, config)
     if outp is not None:
         write_json(outp / RESULT_NAME, result.to_dict())
