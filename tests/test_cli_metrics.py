@@ -228,3 +228,32 @@ def test_plot_one_file_svg(good, tmp_path, capsys):
     rc, out, _ = run(capsys, "metrics", good, "--step-time", "0.4", "--plot", str(svg))
     assert rc == 0 and "figure:" in out
     assert "<svg" in svg.read_text()[:2000]
+
+
+# ---- issue 12, item 7 through the command: one error line naming the file and the rule
+
+
+def test_lone_sample_after_the_step_exit_2(tmp_path, capsys):
+    # samples to 0.398 s and one at 0.919 s, step at 0.4 s: old exit 0, steady: true
+    t = np.r_[np.linspace(0.0, 0.398, 200), 0.919]
+    q1 = np.full(t.size, QS / 2)
+    p = write(tmp_path / "gap.csv", t, q1, QS - q1)
+    for extra in ((), ("--allow-unsteady",)):
+        rc, out, err = run(capsys, "metrics", p, "--step-time", "0.4", *extra)
+        assert rc == 2 and out == ""
+        assert_one_error_line(err, p, "too few samples after the step", "at least 3")
+        assert err.count(p) == 1  # named once, not "file: file: ..."
+
+
+def test_all_flows_1e308_exit_2_one_line(tmp_path, capsys):
+    # old behaviour: eleven overflow warnings on stderr and "drifts by nan"
+    t = np.linspace(0.0, 1.0, 201)
+    big = np.full(t.size, 1e308)
+    for qs in (None, big):
+        p = write(tmp_path / "big.csv", t, big, big, qs=qs)
+        rc, out, err = run(capsys, "metrics", p, "--step-time", "0.4")
+        if qs is None:  # the sum QL1 + QL2 overflows: refused on reading
+            assert rc == 2 and out == ""
+            assert_one_error_line(err, p, "values too large", "overflow")
+        else:  # with a Qs column nothing overflows: a finite answer, no warning
+            assert rc == 0 and "Warning" not in err and "nan" not in out

@@ -23,7 +23,9 @@ from flowdivider.studies.objectives import DEFAULT_BOUNDS
     (["--goal", "nosuch=1"], "nosuch"),
     (["--resume"], "--out"),
     (["--temperature", "200", "--budget", "4", "--no-progress"], "temperature"),
-    (["--scheduler", "tcp://127.0.0.1:9", "--budget", "4", "--no-progress"], "scheduler"),
+    (["--scheduler", "127.0.0.1:9", "--budget", "4", "--no-progress"], "scheduler"),
+    (["--scheduler-timeout", "0", "--budget", "4", "--no-progress"], "scheduler-timeout"),
+    (["--bounds", "r=0.5:0.9"], "r"),
 ])
 def test_bad_options_exit_2_with_one_error_line(argv, needle, capsys, tmp_path):
     code = main(["optimize", *argv])

@@ -8,8 +8,10 @@ pointwise mean and standard deviation of Figs. 11-12 are known in closed form:
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -230,3 +232,61 @@ def test_plot_repeatability(tmp_path):
         plot_repeatability(rep, bad)
     assert str(bad) in str(info.value) and not bad.exists()
     assert math.isfinite(rep.summary()["max_std_QL2"])
+
+
+# ---- issue 12, item 7: records that cannot be judged, values that overflow
+
+
+def _gap_record(tmp_path):
+    # the issue's case: samples to 0.398 s, one lone sample at 0.919 s, step at 0.4 s;
+    # the flows are flat, so the old check found it "steady", settling 0, E_CUDY 0
+    t = np.r_[np.linspace(0.0, 0.398, 200), 0.919]
+    q1 = np.full(t.size, 2.5e-4)
+    p = tmp_path / "gap.csv"
+    np.savetxt(p, np.column_stack([t, q1, q1]), delimiter=",", header="t,QL1,QL2",
+               comments="", fmt="%.17g")
+    return p, t, q1
+
+
+def test_too_few_samples_after_the_step_refused(tmp_path):
+    p, t, q1 = _gap_record(tmp_path)
+    # the bare formulas still call it steady (what the old reader passed on) ...
+    assert step_metrics(t, q1, q1, 0.4).steady
+    # ... the recording is refused: one sample in the steady-state window cannot show it
+    rec = read_response_csv(p)
+    with pytest.raises(ParameterError, match="too few samples after the step") as info:
+        rec.metrics(0.4)
+    msg = str(info.value)
+    assert msg.startswith(str(p)) and "holds 1 sample" in msg and "at least 3" in msg
+    with pytest.raises(ParameterError, match="too few samples"):
+        rec.metrics(0.4, require_steady=False)  # cannot be judged, so not reported either
+
+
+def test_dense_window_accepted():
+    t = np.linspace(0.0, 1.0, 101)  # 6 samples in the default 0.05 s window
+    q = np.full(t.size, 2.5e-4)
+    m = Recording(t=t, QL1=q, QL2=q, Qs=2 * q, source="x").metrics(0.4)
+    assert m.steady and m.ess_percent == pytest.approx(0.0, abs=1e-9)
+
+
+def test_flows_that_overflow_refused_in_one_line(tmp_path):
+    # old behaviour: eleven RuntimeWarnings (overflow) and "drifts by nan"
+    t = np.linspace(0.0, 1.0, 201)
+    p = tmp_path / "big.csv"
+    np.savetxt(p, np.column_stack([t, np.full(t.size, 1e308), np.full(t.size, 1e308)]),
+               delimiter=",", header="t,QL1,QL2", comments="", fmt="%.17g")
+    with _no_warnings(), pytest.raises(InputFileError, match="values too large") as info:
+        read_response_csv(p)
+    assert str(p) in str(info.value) and "overflow" in str(info.value)
+    # and the formulas themselves: one ParameterError, no warnings
+    q = np.full(t.size, 1e308)
+    with _no_warnings(), pytest.raises(ParameterError, match="too large.*overflow"):
+        step_metrics(t, q, q, 0.4)
+
+
+@contextlib.contextmanager
+def _no_warnings():
+    """Every warning an error: a refusal must be one line, not a page of warnings."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        yield

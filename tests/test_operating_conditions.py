@@ -57,7 +57,7 @@ def test_temperature_scales_the_fluid_terms_by_the_oil_model():
 
 def test_settling_gets_faster_as_the_oil_gets_hotter():
     # Thinner oil: the bridges (laminar, R ~ mu) fill the spool end chambers faster, so the
-    # spool reaches its new equilibrium sooner.  Measured 0.32 / 0.30 / 0.09 s at
+    # spool reaches its new equilibrium sooner.  Measured 2.97 / 0.30 / 0.09 s at
     # 0 / 40 / 80 degC on Table 3.
     ts = [fd.simulate(None, fd.standard_test(temperature=T)).metrics["settling_time"]
           for T in (0.0, 40.0, 80.0)]

@@ -18,6 +18,7 @@ from flowdivider.optimize.runners import (
     DaskRunner,
     ProcessRunner,
     Runner,
+    SchedulerUnavailable,
     SerialRunner,
     make_runner,
 )
@@ -98,7 +99,8 @@ def test_pool_spreads_work_over_worker_processes():
 
 @pytest.mark.timeout(60)  # a connection attempt that ignored ``timeout`` would hang here
 def test_unreachable_scheduler_is_refused():
-    with pytest.raises(ParameterError, match=r"scheduler = 'tcp://127.0.0.1:9'.*cannot connect"):
+    with pytest.raises(SchedulerUnavailable,
+                       match=r"scheduler = 'tcp://127.0.0.1:9'.*cannot connect"):
         minimize(sphere, BOUNDS, scheduler="tcp://127.0.0.1:9", timeout=2.0)
     with pytest.raises(ParameterError, match="scheduler address"):
         minimize(sphere, BOUNDS, scheduler="127.0.0.1:8786")

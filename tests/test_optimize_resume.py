@@ -146,7 +146,7 @@ def test_config_json_records_the_run(tmp_path):
 def test_resume_with_another_config_is_refused(tmp_path, change):
     base = dict(func=sphere, bounds=BOUNDS, budget=60, seed=2, algorithm="complex")
     minimize(**base, out=tmp_path)
-    with pytest.raises(ParameterError, match="refusing to resume a run written with a different"):
+    with pytest.raises(ParameterError, match=r"--resume: the run in .* was made with \w+"):
         minimize(**{**base, **change}, out=tmp_path, resume=True)
 
 

@@ -18,7 +18,6 @@ from scipy.integrate import quad
 from flowdivider.physics import (
     annular_leakage_conductance,
     flow_force,
-    friction_force,
     groove_conductance,
     groove_reynolds,
     notch_area,
@@ -30,6 +29,7 @@ from flowdivider.physics import (
     smooth_ramp,
     smooth_step,
     stop_force,
+    stribeck_level,
 )
 
 RHO = 870.0  # kg/m^3
@@ -268,17 +268,15 @@ def test_flow_force_hand_value():
     assert flow_force(0.61, 0.98, math.radians(69.0), 1.8e-5, -0.9017e6) == -F
 
 
-def test_friction_stribeck_limits():
-    F_c, F_s, v_s, v_eps = 5.0, 8.0, 1e-3, 1e-5
-    # fast sliding: Coulomb level (exp(-100) and tanh(1000) saturate)
-    assert friction_force(1e-2, F_c, F_s, v_s, v_eps) == pytest.approx(F_c, rel=1e-9)
-    # slow sliding, v_eps << v << v_s: the static level; hand value at v = 1e-4:
-    # [5 + 3 exp(-0.01)] tanh(10) = (5 + 2.970150) * 1.0 = 7.97015 N
-    assert friction_force(1e-4, F_c, F_s, v_s, v_eps) == pytest.approx(7.97015, rel=1e-5)
-    # rest: zero force (the regularised sign), odd in v
-    assert friction_force(0.0, F_c, F_s, v_s, v_eps) == 0.0
-    assert friction_force(-3e-4, F_c, F_s, v_s, v_eps) == -friction_force(
-        3e-4, F_c, F_s, v_s, v_eps)
+def test_friction_stribeck_level_limits():
+    F_c, F_s, v_s = 5.0, 8.0, 1e-3
+    # fast sliding: the Coulomb level (exp(-100) ~ 0)
+    assert stribeck_level(1e-2, F_c, F_s, v_s) == pytest.approx(F_c, rel=1e-9)
+    # slow sliding, hand value at v = 1e-4: 5 + 3 exp(-0.01) = 7.970150 N
+    assert stribeck_level(1e-4, F_c, F_s, v_s) == pytest.approx(7.970150, rel=1e-6)
+    # at rest the breakaway level, even in v
+    assert stribeck_level(0.0, F_c, F_s, v_s) == F_s
+    assert stribeck_level(-3e-4, F_c, F_s, v_s) == stribeck_level(3e-4, F_c, F_s, v_s)
 
 
 def test_stop_force():

@@ -244,8 +244,8 @@ def test_resume_at_another_temperature_is_refused(tmp_path):
     res = optimize_valve(temperature=80.0, **kw)
     assert res.config["temperature"] == 80.0
     cfg = json.loads((tmp_path / "run" / "config.json").read_text())
-    assert "temperature=80.0" in json.dumps(cfg)
-    with pytest.raises(ParameterError, match="refusing to resume"):
+    assert cfg["objective"]["temperature"] == 80.0
+    with pytest.raises(ParameterError, match="was made with temperature = 80, not 40"):
         optimize_valve(temperature=40.0, resume=True, **kw)
     again = optimize_valve(temperature=80.0, resume=True, **kw)
     assert again.best == res.best

@@ -12,6 +12,7 @@ generated from it (``python -m flowdivider.design``), so the two cannot drift.
 from __future__ import annotations
 
 import dataclasses
+import difflib
 import math
 import tomllib
 from dataclasses import dataclass, field
@@ -19,7 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from flowdivider.errors import InputFileError, ParameterError
-from flowdivider.validate import in_range
+from flowdivider.validate import FLOW_HINTS, PRESSURE_HINTS, in_range, plausible, real
 
 
 def _p(default: float, unit: str, description: str, source: str, low: float, high: float,
@@ -39,6 +40,10 @@ def _p(default: float, unit: str, description: str, source: str, low: float, hig
 
 
 INF = math.inf
+#: largest radial clearance as a fraction of the spool radius: the narrow-annulus
+#: leakage (Merritt 1967 Eq. 4-11) and film-shear laws hold for delta << r (their error
+#: is of order delta/r, 1 % at this limit)
+DELTA_MAX_FRAC = 0.01
 T3 = "paper Table 3 (optimised)"
 FIXED = "paper Sec. 4: fixed for the optimisation (manufacturer's estimate)"
 
@@ -135,8 +140,8 @@ class ValveDesign:
                        "assumed: 2 sqrt(sigma0 mass), critical damping of the presliding "
                        "mode (Canudas de Wit et al. 1995)", 0.0, 1e9, low_open=False)
     v_eps: float = _p(1e-9, "m/s", "smoothing of |v| in the LuGre bristle equation",
-                      "numerical; results change < 1 % on tenfold refinement "
-                      "(docs/model.md 2.6)", 0.0, 1e-3)
+                      "numerical; results change < 1 % on tenfold refinement, 6 % at "
+                      "1e-7 (docs/model.md 2.6)", 0.0, 1e-8)
     d_shaft: float = _p(6e-3, "m", "diameter of the rotation shaft through the end cap(s)",
                         "assumed (Fig. 3, seal glands 3; stepper-motor drive, Sec. 2)", 0.0,
                         0.05, low_open=False)
@@ -161,18 +166,29 @@ class ValveDesign:
     V_b0: float = _p(2e-6, "m^3", "spool end chamber volume at x = 0", "assumed", 0.0, 1.0)
 
     def __post_init__(self) -> None:
+        # runs on construction and on dataclasses.replace: every field must be a real
+        # number (a string, bool or None is refused, not converted) and is stored as float
         for f in dataclasses.fields(self):
             m = f.metadata
             lo, hi = m["bounds"]
-            in_range(f.name, getattr(self, f.name), lo, hi, low_open=m["low_open"],
+            v = real(f.name, getattr(self, f.name))
+            object.__setattr__(self, f.name, v)
+            in_range(f.name, v, lo, hi, low_open=m["low_open"],
                      high_open=m["high_open"], unit="" if m["unit"] == "-" else m["unit"])
+        # the nominal operating point: plausible ranges as for a scenario's inputs
+        # (flowdivider.scenarios.scenario.PLAUSIBLE), with a hint at a unit typed as SI
+        plausible("Qs_nom", self.Qs_nom, 1e-6, 0.1, "m^3/s", FLOW_HINTS)
+        plausible("PL_nom", self.PL_nom, 1e4, 1e8, "Pa", PRESSURE_HINTS)
         if self.F_s < self.F_c:
             raise ParameterError(f"F_s = {self.F_s:g} N must be >= F_c = {self.F_c:g} N")
         if self.h_g >= self.b:
             raise ParameterError(
                 f"h_g = {self.h_g:g} m must be below b = {self.b:g} m (shallow groove)")
-        if self.delta >= self.r:
-            raise ParameterError(f"delta = {self.delta:g} m must be far below r = {self.r:g} m")
+        if self.delta > DELTA_MAX_FRAC * self.r:
+            raise ParameterError(
+                f"delta = {self.delta:g} m is not a thin clearance for the spool radius "
+                f"r = {self.r:g} m: the annular leakage and shear laws need delta <= "
+                f"{DELTA_MAX_FRAC:g} r = {DELTA_MAX_FRAC * self.r:g} m")
         if self.shaft_ends not in (0.0, 1.0, 2.0):
             raise ParameterError(f"shaft_ends = {self.shaft_ends:g} must be 0, 1 or 2")
         if self.d_shaft >= 2.0 * self.r:
@@ -204,12 +220,13 @@ class ValveDesign:
         return out
 
     def with_values(self, **values: Any) -> ValveDesign:
-        """A copy with some parameters changed; unknown names are refused."""
-        known = set(self.names())
+        """A copy with some parameters changed; unknown names are refused (with the
+        nearest known name)."""
+        known = self.names()
         for k in values:
             if k not in known:
-                raise ParameterError(
-                    f"unknown design parameter {k!r}; known: {', '.join(sorted(known))}")
+                raise ParameterError(f"unknown design parameter {k!r}{_did_you_mean(k, known)}; "
+                                     f"known: {', '.join(sorted(known))}")
         clean = {k: _number(k, v) for k, v in values.items()}
         return dataclasses.replace(self, **clean)
 
@@ -232,27 +249,23 @@ class ValveDesign:
         """Load a design from TOML: ``name = value`` pairs, optionally under ``[design]``.
 
         Parameters not in the file keep the values of ``base`` (default: the paper's).
+        The file is read strictly (:func:`_toml_values`): UTF-8 text of at most
+        :data:`TOML_MAX_BYTES`, no table but ``[design]``, no unknown key (the nearest
+        known name is suggested), no key both at the top level and under ``[design]``,
+        numbers only (a string, boolean, list or date is refused naming the key).
+
+        Raises
+        ------
+        InputFileError
+            Naming the file and what is wrong with it.
         """
         p = Path(path)
-        try:
-            text = p.read_text()
-        except OSError as e:
-            raise InputFileError(f"design file {str(p)!r} cannot be read: {e.strerror}") from None
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as e:
-            raise InputFileError(f"design file {str(p)!r} is not valid TOML: {e}") from None
-        if "design" in data:
-            if not isinstance(data["design"], dict):
-                raise InputFileError(f"design file {str(p)!r}: [design] must be a table")
-            data = data["design"]
-        for k, v in data.items():
-            if isinstance(v, dict):
-                raise InputFileError(f"design file {str(p)!r}: unexpected table [{k}]")
+        where = f"design file {str(p)!r}"
+        data = _toml_values(where, _read_text(p, where))
         try:
             return (base or cls()).with_values(**data)
         except ParameterError as e:
-            raise InputFileError(f"design file {str(p)!r}: {e}") from None
+            raise InputFileError(f"{where}: {e}") from None
 
     def to_toml(self, path: str | Path | None = None) -> str:
         """Write the design as TOML (all parameters, SI, units as comments)."""
@@ -265,6 +278,85 @@ class ValveDesign:
         if path is not None:
             Path(path).write_text(text)
         return text
+
+
+#: largest design file read [bytes] (a design is a few kB; this refuses a wrong file,
+#: such as a device or a data dump, before reading it whole)
+TOML_MAX_BYTES = 1 << 20
+#: the one table a design file may hold
+TOML_TABLES = ("design",)
+
+
+def _did_you_mean(name: str, known: Any) -> str:
+    close = difflib.get_close_matches(name, list(known), n=1)
+    return f" (did you mean {close[0]!r}?)" if close else ""
+
+
+def _read_text(p: Path, where: str) -> str:
+    """The text of a design file: a regular file, at most TOML_MAX_BYTES, UTF-8."""
+    try:
+        if not p.is_file():
+            what = "it does not exist" if not p.exists() else "it is not a regular file"
+            raise InputFileError(f"{where} cannot be read: {what}")
+        with p.open("rb") as fh:
+            raw = fh.read(TOML_MAX_BYTES + 1)
+    except OSError as e:
+        raise InputFileError(f"{where} cannot be read: {e.strerror}") from None
+    if len(raw) > TOML_MAX_BYTES:
+        raise InputFileError(f"{where} is larger than {TOML_MAX_BYTES} bytes; a design "
+                             "file is a short TOML text")
+    try:
+        return raw.decode("utf-8")
+    except UnicodeDecodeError as e:
+        raise InputFileError(
+            f"{where} is not UTF-8 text (byte 0x{raw[e.start]:02x} at offset {e.start}); "
+            "save it as UTF-8 TOML") from None
+
+
+def _toml_values(where: str, text: str) -> dict[str, float]:
+    """Name -> number from a design file's text, checked strictly (see ``from_toml``)."""
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise InputFileError(f"{where} is not valid TOML: {e}") from None
+    known = ValveDesign.names()
+    top = {k: v for k, v in data.items() if not isinstance(v, dict)}
+    for k, v in data.items():
+        if isinstance(v, dict) and k not in TOML_TABLES:
+            raise InputFileError(
+                f"{where}: unexpected table [{k}]{_did_you_mean(k, TOML_TABLES)}; the "
+                "only table is [design]")
+    if "design" in data and not isinstance(data["design"], dict):
+        raise InputFileError(f"{where}: [design] must be a table, not a value")
+    table = data.get("design", {})
+    for k, v in table.items():
+        if isinstance(v, dict):
+            raise InputFileError(f"{where}: unexpected table [design.{k}]; [design] holds "
+                                 "name = number pairs")
+    twice = sorted(set(top) & set(table))
+    if twice:
+        raise InputFileError(
+            f"{where}: {', '.join(twice)} given twice, at the top level and under "
+            "[design]; keep one")
+    values = {**top, **table}
+    for k, v in values.items():
+        if k not in known:
+            raise InputFileError(f"{where}: unknown design parameter {k!r}"
+                                 f"{_did_you_mean(k, known)}")
+        if isinstance(v, bool) or not isinstance(v, int | float):
+            raise InputFileError(f"{where}: {k} = {v!r} is not a number (a TOML "
+                                 f"{_toml_type(v)}; write the number in SI units)")
+    return values
+
+
+def _toml_type(v: Any) -> str:
+    if isinstance(v, bool):
+        return "boolean"
+    if isinstance(v, str):
+        return "string"
+    if isinstance(v, list):
+        return "array"
+    return "date/time" if hasattr(v, "isoformat") else type(v).__name__
 
 
 def _number(name: str, v: Any) -> float:

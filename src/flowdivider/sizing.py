@@ -95,6 +95,37 @@ def bridge_resistance(design: ValveDesign) -> float:
     return R_g * (1.0 + 2.0 * design.R_min_frac) + design.R_pilot
 
 
+def check_notches(design: ValveDesign, R_n: float) -> None:
+    """Refuse metering notches that cannot be cut into the spool.
+
+    Two rules of the geometry (paper Fig. 3 item 5: ``n_notch`` semicircular notches of
+    radius ``R_n`` in the edge of each metering land): a notch is shallower than the
+    spool's radius, ``R_n < r``; and the ``n`` notches, each ``2 R_n`` wide, fit side by
+    side around the land, ``n 2 R_n <= 2 pi r``.  ``R_n`` [m] follows from the flow
+    targets (``Qs_nom``, ``dPt``, ``PoPt``, ``Fo``), so the message names those too.
+
+    Raises
+    ------
+    ParameterError
+        Naming every rule broken, with the numbers.
+    """
+    d = design
+    broken = []
+    if not R_n < d.r:
+        broken.append(f"the notch radius R_n = {R_n:.4g} m must be below the spool radius "
+                      f"r = {d.r:g} m")
+    width, circ = d.n_notch * 2.0 * R_n, 2.0 * math.pi * d.r
+    if width > circ:
+        broken.append(f"n_notch = {d.n_notch:g} notches of width 2 R_n = {2.0 * R_n:.4g} m "
+                      f"need {width:.4g} m, more than the spool circumference 2 pi r = "
+                      f"{circ:.4g} m")
+    if broken:
+        raise ParameterError(
+            "geometry cannot be built: " + "; ".join(broken) + " (R_n follows from Qs_nom, "
+            f"dPt = {d.dPt:g} Pa, PoPt = {d.PoPt:g} and Fo = {d.Fo:g}: raise r or the "
+            "variable-orifice drop (1 - PoPt) dPt, or open the notches further, Fo)")
+
+
 def size_design(design: ValveDesign, PL_step: float = 15.0e6) -> Sizing:
     """Derive the valve's dimensions from its targets (see the module docstring).
 
@@ -129,8 +160,13 @@ def size_design(design: ValveDesign, PL_step: float = 15.0e6) -> Sizing:
     else:
         a0 = d.Fo
         F_open = notch_opening_fraction(d.Fo)
+    if not (math.isfinite(a0) and a0 > 0.0):
+        raise ParameterError(
+            f"Fo = {d.Fo:g} is too small: the centred notch opening a(Fo) = {a0:g} of the "
+            "notch area must be positive (the notches could never pass the nominal flow)")
     A_vmax = A_v0 / a0
     R_n = math.sqrt(2.0 * A_vmax / (d.n_notch * math.pi))
+    check_notches(d, R_n)
     h0 = F_open * R_n
     A_L = Q_b / (d.Cd * math.sqrt(2.0 * d.PL_nom / d.rho))
     A_L_step = A_L * math.sqrt(d.PL_nom / PL_step)

@@ -275,9 +275,9 @@ def equilibrium_residual(zs, p, u, friction_offset, y, dy, out, r):
 
     the spool force balance (Newton's law with ``v = 0``, plus a held friction force
     ``F_off``) and the seven continuity equations (each chamber's net inflow, docs/model.md),
-    with ``V_i`` the chamber volumes (``V_b1,2 = V_b0 +- A_e x``) and ``Q_ref = max(|Q_s|,
-    1e-6 m^3/s)``: the force imbalance over 0.1 MPa on the end area, each chamber's
-    net inflow as a fraction of the source flow.
+    with ``V_i`` the chamber volumes (``V_b1 = V_b0 + A_e1 x``, ``V_b2 = V_b0 - A_e2 x``)
+    and ``Q_ref = max(|Q_s|, 1e-6 m^3/s)``: the force imbalance over 0.1 MPa on the end
+    area, each chamber's net inflow as a fraction of the source flow.
 
     Parameters
     ----------
@@ -314,7 +314,7 @@ def static_equilibrium(p: np.ndarray, u: np.ndarray, *, friction_offset: float =
     their commanded values); equations: the seven continuity equations with
     ``dP/dt = 0`` and the spool force balance with an added constant force
     ``friction_offset`` [N] (positive toward b2): a friction force that holds the
-    spool away from the frictionless equilibrium, up to ``+-F_s``
+    spool away from the frictionless equilibrium, up to ``+-(F_s + shaft_ends F_seal)``
     (:func:`equilibrium_residual`).
 
     Solved with MINPACK's hybrid Powell method (``scipy.optimize.root``) on scaled

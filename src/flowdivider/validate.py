@@ -7,6 +7,7 @@ command line (``error: <name> = <value> is outside ...``).
 from __future__ import annotations
 
 import math
+import numbers
 from typing import Any
 
 import numpy as np
@@ -76,3 +77,58 @@ def _fmt(x: float) -> str:
     if math.isinf(x):
         return "inf" if x > 0 else "-inf"
     return f"{x:g}"
+
+
+def real(name: str, value: Any) -> float:
+    """A real number of a numeric type (int, float, numpy real), as a finite float.
+
+    Unlike :func:`finite`, strings (``"0.5"``), booleans, ``None`` and complex numbers
+    are refused, not converted: for values that must already be numbers (the Python
+    API, ``dataclasses.replace``), where a string is a caller's mistake.
+    """
+    if isinstance(value, bool | np.bool_) or not isinstance(value, numbers.Real):
+        raise ParameterError(
+            f"{name} = {value!r} must be a real number, not {type(value).__name__}")
+    return finite(name, value)
+
+
+def of_type(name: str, value: Any, types: type | tuple[type, ...], form: str) -> Any:
+    """``value`` unchanged if it is an instance of ``types``, else a ParameterError
+    naming the argument, the accepted ``form`` and the type given."""
+    if not isinstance(value, types):
+        shown = repr(value)
+        shown = shown if len(shown) <= 60 else shown[:57] + "..."
+        raise ParameterError(f"{name} = {shown} must be {form}, not {type(value).__name__}")
+    return value
+
+
+#: units a user may have meant when a number is far outside its plausible range:
+#: (unit name, factor to SI), tried in this order
+FLOW_HINTS: tuple[tuple[str, float], ...] = (("L/min", 1e-3 / 60.0), ("L/s", 1e-3),
+                                             ("cm^3/s", 1e-6))
+PRESSURE_HINTS: tuple[tuple[str, float], ...] = (("kPa", 1e3), ("bar", 1e5), ("MPa", 1e6))
+
+
+def plausible(name: str, value: Any, low: float, high: float, unit: str,
+              hints: tuple[tuple[str, float], ...] = ()) -> float:
+    """Refuse a finite ``value`` [SI] outside the plausible range ``[low, high]``.
+
+    A value that is valid mathematically but absurd physically (a source flow of
+    60 m^3/s, a pressure drop of 154 Pa) is usually a number typed in another unit;
+    the message names the first unit of ``hints`` (``(name, factor to SI)``) in which
+    it would be plausible::
+
+        Qs = 60 m^3/s is outside the plausible range 1e-06 .. 0.1 m^3/s; did you mean
+        60 L/min = 0.001 m^3/s?
+    """
+    v = finite(name, value)
+    if low <= v <= high:
+        return v
+    msg = f"{name} = {v:g} {unit} is outside the plausible range {_fmt(low)} .. {_fmt(high)} {unit}"
+    for hint_unit, factor in hints:
+        if low <= v * factor <= high:
+            msg += f"; did you mean {v:g} {hint_unit} = {v * factor:.4g} {unit}?"
+            break
+    else:
+        msg += f" (SI units: give it in {unit})"
+    raise ParameterError(msg)

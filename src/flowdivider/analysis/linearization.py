@@ -280,7 +280,9 @@ def operating_point(
     Qs : float, optional
         Source flow [m^3/s]; default the design's nominal flow.
     A_L1, A_L2 : float, optional
-        Load orifice areas [m^2]; default sized for the nominal load pressure.
+        Load orifice areas [m^2]; default: sized so that both loads sit at ``PL_nom``
+        at this ratio, flow and temperature (as :func:`flowdivider.deadband.
+        steady_state` and the standard test do).
     effects : Effects, optional
         Which non-ideal effects the model includes (default all).
     Pc1, Pc2 : float
@@ -301,8 +303,15 @@ def operating_point(
     f = in_range("phi_frac", phi_frac, 0.0, 1.0, low_open=True, high_open=True)
     s = size_design(d)
     qs = float(d.Qs_nom if Qs is None else Qs)
-    a1 = float(s.A_L if A_L1 is None else A_L1)
-    a2 = float(s.A_L if A_L2 is None else A_L2)
+    if A_L1 is None or A_L2 is None:
+        # the load orifices set as the standard test sets them: both loads at PL_nom at
+        # this ratio, flow and oil temperature (flowdivider.deadband.steady_state)
+        from flowdivider.deadband import steady_state
+
+        sized = steady_state(d, f, qs, temperature=temp, effects=eff).A_L
+        A_L1 = sized[0] if A_L1 is None else A_L1
+        A_L2 = sized[1] if A_L2 is None else A_L2
+    a1, a2 = float(A_L1), float(A_L2)
     for name, val in (("Qs", qs), ("A_L1", a1), ("A_L2", a2)):
         in_range(name, val, 0.0, float("inf"), low_open=True,
                  unit="m^3/s" if name == "Qs" else "m^2")

@@ -21,7 +21,13 @@ from pathlib import Path
 
 import numpy as np
 
-from flowdivider.analysis.metrics import METRIC_KEYS, StepMetrics, step_metrics
+from flowdivider.analysis.metrics import (
+    METRIC_KEYS,
+    SS_WINDOW_FRACTION,
+    SS_WINDOW_MAX,
+    StepMetrics,
+    step_metrics,
+)
 from flowdivider.errors import InputFileError, ParameterError
 from flowdivider.units import flow_factor
 from flowdivider.validate import finite_array
@@ -29,6 +35,9 @@ from flowdivider.validate import finite_array
 REQUIRED_COLUMNS = ("t", "QL1", "QL2")
 OPTIONAL_COLUMNS = ("Qs",)
 MIN_ROWS = 3
+#: samples the steady-state window at the end of a record must hold for its steadiness
+#: (the band check and the drift's straight-line fit) to be judged at all
+MIN_WINDOW_SAMPLES = 3
 
 
 @dataclass(frozen=True)
@@ -61,9 +70,45 @@ class Recording:
 
         The recorded ``Qs`` is used unless ``qs`` is passed; keyword arguments go to
         :func:`~flowdivider.analysis.metrics.step_metrics`.
+
+        Refused with :class:`ParameterError` naming :attr:`source` (besides
+        :func:`~flowdivider.analysis.metrics.step_metrics`'s own rules): a record whose
+        steady-state window holds fewer than :data:`MIN_WINDOW_SAMPLES` samples (too
+        few after the step to judge steadiness, e.g. one lone sample long after it),
+        and values so large that the metrics' sums and integrals overflow.
         """
         kwargs.setdefault("qs", self.Qs if self.qs_measured else None)
+        self._check_sampling(step_time, kwargs.get("ss_window"))
         return step_metrics(self.t, self.QL1, self.QL2, step_time, **kwargs)
+
+    def _check_sampling(self, step_time, ss_window) -> None:
+        """Enough samples after the step, in the steady-state window, to judge it."""
+        t = self.t
+        try:
+            step, t_end = float(step_time), float(t[-1])
+            win = (min(SS_WINDOW_FRACTION * (t_end - step), SS_WINDOW_MAX)
+                   if ss_window is None else float(ss_window))
+        except (TypeError, ValueError):
+            return  # step_metrics names the bad option
+        if not (math.isfinite(step) and t[0] <= step < t_end and 0 < win <= t_end - step):
+            return  # out of range: step_metrics's message
+        n_win = int(np.count_nonzero(t >= t_end - win))
+        if n_win < MIN_WINDOW_SAMPLES:
+            n_post = int(np.count_nonzero(t > step))
+            raise ParameterError(
+                f"{self.source}: too few samples after the step to judge steadiness: "
+                f"the steady-state window [{t_end - win:g}, {t_end:g}] s holds {n_win} "
+                f"sample{'s' if n_win != 1 else ''} (at least {MIN_WINDOW_SAMPLES} are "
+                f"needed) and {n_post} sample{' follows' if n_post == 1 else 's follow'} the step "
+                f"at {step:g} s; give a record sampled through its end")
+
+
+def _overflow_message(source: str, what: str, *arrays: np.ndarray) -> str:
+    """The one line for values too large for float64 arithmetic."""
+    big = max(float(np.max(np.abs(a))) for a in arrays)
+    return (f"{source}: values too large: {what} overflow float64 arithmetic (largest "
+            f"|flow| {big:g} m^3/s); every flow must be small enough that sums and "
+            "integrals of flows stay finite (check the values and the flow unit)")
 
 
 def _fail(path: str, msg: str) -> InputFileError:
@@ -109,23 +154,34 @@ def read_response_csv(path, unit: str = "m3/s") -> Recording:
         raise _fail(name, f"has {nrows} data row{'s' if nrows != 1 else ''}; at least "
                           f"{MIN_ROWS} are needed")
     t = np.array(data["t"])
-    q1 = np.array(data["QL1"]) * factor
-    q2 = np.array(data["QL2"]) * factor
     has_qs = "Qs" in data
-    qs = np.array(data["Qs"]) * factor if has_qs else q1 + q2
+    with np.errstate(over="raise"):
+        try:
+            q1 = np.array(data["QL1"]) * factor
+            q2 = np.array(data["QL2"]) * factor
+            qs = np.array(data["Qs"]) * factor if has_qs else q1 + q2
+        except FloatingPointError:
+            cols = [np.array(data[c]) for c in ("QL1", "QL2", "Qs") if c in data]
+            what = "the flows in m^3/s" if factor != 1.0 else "QL1 + QL2"
+            raise InputFileError(_overflow_message(name, what, *cols)) from None
     return Recording(t=t, QL1=q1, QL2=q2, Qs=qs, source=name, qs_measured=has_qs)
 
 
 def _read_text(p: Path, name: str) -> str:
-    """The file's text (a UTF-8 byte-order mark dropped), or an error naming it."""
+    """The file's text (a UTF-8 byte-order mark dropped), or an error naming it.
+
+    Only a regular file is read (a FIFO or device such as ``/dev/zero`` is refused
+    without reading), at most :func:`flowdivider.files.max_input_bytes` long (64 MiB by
+    default; the environment variable ``FLOWDIVIDER_MAX_INPUT_BYTES`` raises it); a
+    byte that is not UTF-8 is named with its line (:func:`flowdivider.files.read_text`).
+    """
+    from flowdivider.files import read_text
+
     try:
-        return p.read_text(encoding="utf-8-sig")
-    except FileNotFoundError:
-        raise _fail(name, "file not found") from None
-    except IsADirectoryError:
-        raise _fail(name, "is a directory, not a CSV file") from None
-    except (OSError, UnicodeDecodeError) as e:
-        raise _fail(name, f"cannot be read as a text CSV file ({e.__class__.__name__})") from None
+        return read_text(p, "CSV file")
+    except InputFileError as e:
+        msg = str(e).removeprefix(f"CSV file {name!r}").lstrip(": ")
+        raise _fail(name, msg) from None
 
 
 def _data_lines(text: str, name: str) -> list[tuple[int, str]]:

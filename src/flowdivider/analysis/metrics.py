@@ -451,13 +451,18 @@ def step_metrics_batch(t, q_l1, q_l2, step_time: float, t_cum: float = 0.2, qs=N
     """
     t, Q1, Q2, step_time, t_cum, band = _check_record(t, q_l1, q_l2, step_time, t_cum, band)
     m = Q1.shape[0]
-    QS, qs_name = _source_flow(qs, Q1, Q2, t, step_time)
     s1, s2 = _desired_shares(m, phi_frac, flow_ratio, cda_ratio)
     t_end = float(t[-1])
     post_len = t_end - step_time  # > 0: step_time is at least t_cum before the end
     win = (min(SS_WINDOW_FRACTION * post_len, SS_WINDOW_MAX) if ss_window is None else
            in_range("ss_window", ss_window, 0.0, post_len, low_open=True, unit="s"))
-    a = _metric_arrays(t, Q1, Q2, QS, s1, s2, step_time, t_cum, band, win, qs_name)
+    with np.errstate(over="raise"):  # flows too large: one clear line
+        try:
+            QS, qs_name = _source_flow(qs, Q1, Q2, t, step_time)
+            a = _metric_arrays(t, Q1, Q2, QS, s1, s2, step_time, t_cum, band, win, qs_name)
+        except FloatingPointError:
+            raise ParameterError("the flows are too large: their sums and integrals "
+                                 "overflow float64 (check the values and their unit)") from None
     finite_rows = np.all([np.isfinite(a[k]) for k in METRIC_KEYS if k != "t_cum"], axis=0)
     if not finite_rows.all():  # defensive: never NaN silently
         r = int(np.flatnonzero(~finite_rows)[0])

@@ -1,8 +1,15 @@
-"""Helpers shared by the subcommands: argument types, design loading, output.
+"""Helpers shared by the subcommands: argument types, design loading, path checks, output.
 
 ``jsonable`` and ``write_json`` are :mod:`flowdivider.files`'s (re-exported for the
 subcommands); ``table`` is :func:`flowdivider.text.table`.
+
+:func:`check_paths` is called by :func:`flowdivider.cli.main.main` for every command
+right after parsing, before any work: each path option named in :data:`PATH_OPTIONS`
+(``--out`` a directory, ``--plot`` a figure file, ``--design`` an input file) is checked
+with :mod:`flowdivider.files`'s checks; a command whose option means something else
+declares it with ``parser.set_defaults(path_kinds={"out": "file", "files": "input"})``.
 """
+
 
 from __future__ import annotations
 
@@ -11,7 +18,15 @@ import math
 import sys
 
 from flowdivider.errors import ParameterError
-from flowdivider.files import dumps, jsonable, write_json
+from flowdivider.files import (
+    FIGURE_FORMATS,
+    check_input_file,
+    check_output_dir,
+    check_output_file,
+    dumps,
+    jsonable,
+    write_json,
+)
 from flowdivider.text import table
 
 
@@ -65,8 +80,51 @@ def add_design_args(p: argparse.ArgumentParser) -> None:
 def load_design(args: argparse.Namespace):
     from flowdivider.design import ValveDesign
 
-    d = ValveDesign.from_toml(args.design) if getattr(args, "design", None) else ValveDesign()
+    path = getattr(args, "design", None)
+    if path:
+        check_input_file(path, "--design")  # a regular file within the size cap
+    d = ValveDesign.from_toml(path) if path else ValveDesign()
     return d.with_overrides(getattr(args, "set", []))
+
+
+#: argparse destination -> kind of path, checked by :func:`check_paths` for every command:
+#: ``"dir"`` an output directory, ``"figure"`` an output .png/.svg file, ``"file"`` any
+#: output file, ``"input"`` an input file (regular, within the size cap), None unchecked
+PATH_OPTIONS: dict[str, str | None] = {"out": "dir", "plot": "figure", "design": "input"}
+
+
+def check_path(value, kind: str, what: str):
+    """Check one path of ``kind`` (see :data:`PATH_OPTIONS`); ParameterError naming it."""
+    if kind == "dir":
+        return check_output_dir(value, what)
+    if kind == "figure":
+        return check_output_file(value, what, suffixes=tuple(FIGURE_FORMATS))
+    if kind == "file":
+        return check_output_file(value, what)
+    if kind == "input":
+        return check_input_file(value, what)
+    raise ValueError(f"unknown path kind {kind!r}")
+
+
+def check_paths(args: argparse.Namespace) -> None:
+    """Refuse, before any work, every path option of ``args`` that cannot be used.
+
+    Output directories and files that are an existing file where a directory is meant,
+    a device (``/dev/null``), a FIFO, under a file or not writable, and input files
+    that are not regular files or exceed the size cap
+    (:func:`flowdivider.files.max_input_bytes`): exit status 2 with one line naming the
+    option and the path.  ``args.path_kinds`` (set by a parser) overrides
+    :data:`PATH_OPTIONS`.
+    """
+    kinds = {**PATH_OPTIONS, **(getattr(args, "path_kinds", None) or {})}
+    for dest, kind in kinds.items():
+        value = getattr(args, dest, None)
+        if value is None or kind is None:
+            continue
+        what = (f"--{dest.replace('_', '-')}" if dest in PATH_OPTIONS else
+                "input file" if kind == "input" else "output path")
+        for v in value if isinstance(value, (list, tuple)) else [value]:
+            check_path(v, kind, what)
 
 
 def emit(args: argparse.Namespace, result: dict, text: str | None) -> None:
@@ -78,7 +136,13 @@ def emit(args: argparse.Namespace, result: dict, text: str | None) -> None:
 
 __all__ = [
     "ParameterError",
+    "PATH_OPTIONS",
     "add_design_args",
+    "check_input_file",
+    "check_output_dir",
+    "check_output_file",
+    "check_path",
+    "check_paths",
     "emit",
     "finite_float",
     "fraction_closed",

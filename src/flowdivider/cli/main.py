@@ -60,7 +60,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from flowdivider.cli._common import emit, print_error
+    from flowdivider.cli._common import check_paths, emit, print_error
 
     args = None
     try:
@@ -71,6 +71,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             print("error: a COMMAND is required (one of: " + ", ".join(COMMANDS) + ")",
                   file=sys.stderr)
             return 2
+        check_paths(args)  # every --out, --plot, --design: refused before any work
         result, text = args.func(args)
         emit(args, result, text)
         status = int(getattr(args, "exit_status", 0))

@@ -62,7 +62,7 @@ def register(sub, parents) -> None:
                    help="grid points for the repeatability of several files (default 1000)")
     p.add_argument("--plot", metavar="OUT", help="write a figure (.png or .svg): Fig. 6 "
                                                  "for one file, Figs. 11-12 for several")
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, path_kinds={"files": "input"})
 
 
 def _cli_message(e: ParameterError, source: str) -> ParameterError:
@@ -71,7 +71,7 @@ def _cli_message(e: ParameterError, source: str) -> ParameterError:
         if msg.startswith(f"{name} ="):
             msg = opt + msg[len(name):]
             break
-    return ParameterError(f"{source}: {msg}")
+    return ParameterError(msg if msg.startswith(f"{source}:") else f"{source}: {msg}")
 
 
 def _fmt_row(key: str, v: float) -> tuple[str, str]:

@@ -19,9 +19,15 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
                    help="evaluations per algorithm (default 400)")
     p.add_argument("--seed", type=int, default=1, metavar="S")
     p.add_argument("--workers", type=int, metavar="W",
-                   help="worker processes (default: all local cores)")
+                   help="worker processes (default: all local cores; more than the cores "
+                        "are capped, with a warning)")
     p.add_argument("--scheduler", metavar="ADDRESS",
-                   help="run on an existing Dask cluster, e.g. tcp://10.0.0.5:8786")
+                   help="run on an existing Dask cluster, e.g. tcp://10.0.0.5:8786 (the "
+                        "scheduler runs pickled code: use only a trusted one on a private "
+                        "network)")
+    p.add_argument("--scheduler-timeout", type=finite_float, default=None, metavar="S",
+                   help="overall deadline for connecting to and hearing from --scheduler "
+                        "[s] (default 30); then exit status 1")
     p.add_argument("--out", metavar="DIR", help="run directory: log, config, results, plots")
     p.add_argument("--resume", action="store_true",
                    help="continue the run logged in --out without re-evaluating")
@@ -66,9 +72,10 @@ def _pairs(items: list[str], what: str) -> dict[str, float]:
 
 def run(args: argparse.Namespace) -> tuple[dict, str]:
     from flowdivider.errors import ParameterError
+    from flowdivider.optimize.checks import cap_workers
     from flowdivider.scenarios.scenario import SCENARIO_NAMES
     from flowdivider.simulation import BACKENDS
-    from flowdivider.studies.valve_optimization import ALGORITHMS, optimize_valve, parse_bounds
+    from flowdivider.studies.valve_optimization import ALGORITHMS, check_box, parse_bounds
 
     if args.algorithm not in ALGORITHMS:
         raise ParameterError(f"--algorithm {args.algorithm!r} is not one of "
@@ -77,6 +84,9 @@ def run(args: argparse.Namespace) -> tuple[dict, str]:
         raise ParameterError(f"--budget {args.budget} must be a whole number >= 1")
     if args.workers is not None and args.workers <= 0:
         raise ParameterError(f"--workers {args.workers} must be a whole number >= 1")
+    if args.scheduler_timeout is not None and not args.scheduler_timeout > 0:
+        raise ParameterError(f"--scheduler-timeout {args.scheduler_timeout:g} must be a "
+                             "number of seconds > 0")
     if args.backend not in BACKENDS:
         raise ParameterError(f"--backend {args.backend!r} is not one of {', '.join(BACKENDS)}")
     if args.scenario not in SCENARIO_NAMES:
@@ -92,14 +102,44 @@ def run(args: argparse.Namespace) -> tuple[dict, str]:
     if unknown:
         raise ParameterError(f"--params: unknown parameter name(s) {', '.join(unknown)}")
     bounds = parse_bounds(args.bounds, names)
+    check_box(names, bounds, base)  # before any work (and before the lock)
+    workers = args.workers if args.scheduler else cap_workers(args.workers)
+    with _locked(args.out):  # the run, its result and its plots
+        res = _run(args, names, bounds, base, workers)
+    d = res.to_dict()
+    lines = [f"goal-attainment optimisation ({args.algorithm}, {res.evaluations} evaluations, "
+             f"oil {res.config['temperature']:g} degC)",
+             f"{'parameter':10s} {'start':>12s} {'best':>12s}"]
+    for n in names:
+        lines.append(f"{n:10s} {res.start[n]:12.5g} {res.best[n]:12.5g}")
+    lines.append(f"max |lambda|: start {res.start_max_abs_lambda:.4g} -> best "
+                 f"{res.max_abs_lambda:.4g}")
+    for k, v in res.objectives.items():
+        lines.append(f"  {k:20s} {v:.4g}")
+    return d, "\n".join(lines)
+
+
+def _locked(out: str | None):
+    import contextlib
+
+    from flowdivider.optimize.runlog import RunLock
+
+    return RunLock(out) if out else contextlib.nullcontext()
+
+
+def _run(args: argparse.Namespace, names: tuple[str, ...], bounds: dict, base,
+         workers: int | None):
+    """The optimisation and, with --out, its plots."""
+    from flowdivider.studies.valve_optimization import optimize_valve
+
     res = optimize_valve(algorithm=args.algorithm, names=names, bounds=bounds,
                          goals=_pairs(args.goal, "goal"), weights=_pairs(args.weight, "weight"),
                          form=args.form, base=base, scenario=args.scenario,
                          backend=args.backend, budget=args.budget, seed=args.seed,
-                         workers=args.workers, scheduler=args.scheduler, out=args.out,
+                         workers=workers, scheduler=args.scheduler, out=args.out,
                          resume=args.resume, progress=args.progress,
-                         pareto_budget=args.pareto or 0, temperature=args.temperature)
-    d = res.to_dict()
+                         pareto_budget=args.pareto or 0, temperature=args.temperature,
+                         scheduler_timeout=args.scheduler_timeout)
     if args.out:
         out = Path(args.out)  # optimize_valve wrote valve_optimization.json there
         from flowdivider.plots.optimize_plots import plot_convergence, plot_pareto
@@ -111,13 +151,4 @@ def run(args: argparse.Namespace) -> tuple[dict, str]:
                     res.objectives["dynamic_error"] / g["dynamic_error"],
                     res.objectives["pressure_loss"] / g["pressure_loss"]]
             plot_pareto(res.pareto, out / "pareto.png", mark=mark)
-    lines = [f"goal-attainment optimisation ({args.algorithm}, {res.evaluations} evaluations, "
-             f"oil {res.config['temperature']:g} degC)",
-             f"{'parameter':10s} {'start':>12s} {'best':>12s}"]
-    for n in names:
-        lines.append(f"{n:10s} {res.start[n]:12.5g} {res.best[n]:12.5g}")
-    lines.append(f"max |lambda|: start {res.start_max_abs_lambda:.4g} -> best "
-                 f"{res.max_abs_lambda:.4g}")
-    for k, v in res.objectives.items():
-        lines.append(f"  {k:20s} {v:.4g}")
-    return d, "\n".join(lines)
+    return res

@@ -28,6 +28,7 @@ from pathlib import Path
 
 from flowdivider.cli._common import (
     add_design_args,
+    check_output_dir,
     finite_float,
     load_design,
     positive_float,
@@ -86,6 +87,8 @@ def _fmt(v: float | None, spec: str = ".4g") -> str:
 def run(args: argparse.Namespace) -> tuple[dict, str]:
     from flowdivider.analysis.stability import stability
 
+    if args.map and not args.out:  # --out itself is checked by cli.main, before this
+        check_output_dir(".", "the current directory (--map without --out writes there)")
     design = load_design(args)
     if args.friction == "describing" and args.x_amp is None:
         raise ParameterError("--friction describing needs --x-amp X (amplitude [m], > 0)")

@@ -17,7 +17,8 @@ import numpy as np
 
 from flowdivider.errors import ParameterError
 
-__all__ = ["as_bounds", "as_count", "as_seed", "as_workers", "describe_function"]
+__all__ = ["as_bounds", "as_count", "as_seed", "as_workers", "cap_workers", "core_count",
+           "describe_function"]
 
 
 def as_bounds(bounds: Any, name: str = "bounds") -> tuple[np.ndarray, np.ndarray]:
@@ -68,6 +69,31 @@ def as_workers(value: Any) -> int:
     if value is None:
         return max(1, os.cpu_count() or 1)
     return as_count("workers", value, low=1)
+
+
+def core_count() -> int:
+    """Cores this process may run on (its CPU affinity where known), at least 1."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except (AttributeError, OSError):
+        return max(1, os.cpu_count() or 1)
+
+
+def cap_workers(value: Any, option: str = "--workers") -> int | None:
+    """``value`` (checked as by :func:`as_workers`; None stays None) capped at
+    :func:`core_count`, with one ``warning:`` line on stderr when it is cut: more
+    local worker processes than cores only add start-up time and memory."""
+    if value is None:
+        return None
+    n = as_count(option, value, low=1)
+    cores = core_count()
+    if n > cores:
+        import sys
+
+        print(f"warning: {option} {n} is above the {cores} cores available; using {cores}",
+              file=sys.stderr)
+        return cores
+    return n
 
 
 def describe_function(func: Callable[..., Any]) -> str:

@@ -156,9 +156,11 @@ class Evaluator:
         Address of a running Dask scheduler, e.g. ``"tcp://10.0.0.5:8786"``.
     out : path, optional
         Directory for ``evaluations.jsonl`` and ``config.json``.
-    resume : bool
+    resume : bool or "auto"
         Reload ``<out>/evaluations.jsonl`` into the cache.  The stored
-        ``config.json`` must equal ``config``.  Without a log there, a new run starts.
+        ``config.json`` must equal ``config`` (``"auto"``: otherwise the old run is
+        discarded).  Without a log there, a new run starts.  ``out`` is locked
+        (:class:`~flowdivider.optimize.runlog.RunLock`) until :meth:`close`.
     config : dict, optional
         JSON-serialisable description of the run (algorithm, bounds, seed, ...).
     n_obj : int
@@ -180,7 +182,7 @@ class Evaluator:
         workers: int | None = None,
         scheduler: str | None = None,
         out: str | os.PathLike[str] | None = None,
-        resume: bool = False,
+        resume: bool | str = False,
         config: dict[str, Any] | None = None,
         n_obj: int = 1,
         penalty: float = PENALTY,

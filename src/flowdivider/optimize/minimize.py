@@ -365,8 +365,8 @@ def _validate_common(
     budget = as_count("budget", budget)
     seed = as_seed(seed)
     workers = as_workers(workers)
-    if not isinstance(resume, bool):
-        raise ParameterError(f"resume = {resume!r} must be True or False")
+    if not (isinstance(resume, bool) or resume == "auto"):
+        raise ParameterError(f"resume = {resume!r} must be True, False or 'auto'")
     if resume and out is None:
         raise ParameterError("resume = True needs out, the directory of the run to resume")
     return lb, ub, budget, seed, workers, finite("penalty", penalty)
@@ -382,7 +382,19 @@ def _config(
     algorithms: dict[str, dict[str, Any]],
     penalty: float,
 ) -> dict[str, Any]:
-    return {
+    """The run's configuration: everything that decides its evaluations and candidates.
+
+    An objective with a ``run_config()`` method (returning a JSON-ready dict: every
+    setting that decides a value, e.g. :class:`~flowdivider.studies.objectives.
+    ValveObjective`'s base design, scenario, backend and temperature) has it stored
+    under ``"objective"`` (and only its class under ``"function"``), so that a resume
+    with any of them changed is refused naming the setting.  The package version is
+    part of it: a resume by another version of the model is refused.
+    """
+    from flowdivider import __version__
+
+    run_config = getattr(func, "run_config", None)
+    config = {
         "format": CONFIG_FORMAT,
         "kind": kind,
         "function": describe_function(func),
@@ -391,7 +403,13 @@ def _config(
         "seed": seed,
         "algorithms": algorithms,
         "penalty": penalty,
+        "package_version": __version__,
     }
+    if callable(run_config):
+        t = type(func)
+        config["function"] = f"{t.__module__}.{t.__qualname__}"
+        config["objective"] = run_config()
+    return config
 
 
 # ------------------------------------------------------------------------- public
@@ -454,9 +472,13 @@ def minimize(
     out : path, optional
         Directory for ``evaluations.jsonl`` (every evaluation, one JSON line,
         fsynced), ``config.json`` and ``result.json``.
-    resume : bool
+    resume : bool or "auto"
         Continue the interrupted run in ``out``: the same configuration is
-        required; logged points are not evaluated again.
+        required (a different one is refused, naming what differs); logged points
+        are not evaluated again.  ``"auto"``: continue it if its configuration is the
+        same, otherwise start afresh there (for commands that rerun onto one
+        directory).  The directory is locked for the run (a second run on it is
+        refused, :class:`~flowdivider.optimize.runlog.RunLocked`).
     progress : bool
         Throttled progress on stderr.
     options : dict, optional

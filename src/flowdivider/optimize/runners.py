@@ -29,23 +29,36 @@ Example
 from __future__ import annotations
 
 import concurrent.futures as cf
+import math
 import multiprocessing
 import os
 import time
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any, Protocol, runtime_checkable
 
-from flowdivider.errors import ParameterError
+from flowdivider.errors import ParameterError, SolverError
 from flowdivider.optimize.checks import as_count
 
-#: Seconds allowed to connect to a Dask scheduler before giving up [s].
-CONNECT_TIMEOUT = 5.0
+#: Overall deadline for connecting to a Dask scheduler and hearing from it [s]
+#: (``--scheduler-timeout``).
+SCHEDULER_TIMEOUT = 30.0
+#: The same deadline under its former name.
+CONNECT_TIMEOUT = SCHEDULER_TIMEOUT
+#: Largest first frame a Dask scheduler's handshake may announce [bytes]; a bigger
+#: one means another service answers on the port.
+_MAX_HANDSHAKE = 1 << 24
+
+
+class SchedulerUnavailable(SolverError):  # noqa: N818 - reads as a state, like Infeasible
+    """No Dask scheduler answered at the address within the deadline (exit status 1)."""
 
 __all__ = [
     "CONNECT_TIMEOUT",
+    "SCHEDULER_TIMEOUT",
     "DaskRunner",
     "ProcessRunner",
     "Runner",
+    "SchedulerUnavailable",
     "SerialRunner",
     "make_runner",
 ]
@@ -163,30 +176,53 @@ class DaskRunner(_Base):
     address : str
         Scheduler address, e.g. ``"tcp://10.0.0.5:8786"``.
     timeout : float
-        Seconds allowed to connect [s]; then :class:`ParameterError`.
+        Overall deadline [s] for connecting and hearing the scheduler's handshake
+        and worker count; then :class:`SchedulerUnavailable` (a ``SolverError``).
+        A ``tcp://`` address is first probed with a plain socket: a peer that
+        accepts but never answers, or another service on the port (whose first
+        bytes do not form a Dask handshake frame), is refused within the deadline,
+        before Dask's client reads (and allocates) anything.
 
-    ``workers`` is the number of worker threads in the cluster when connected.
+    ``workers`` is the number of worker threads in the cluster when connected.  The
+    scheduler and its workers unpickle what they are sent and run it: reach only a
+    scheduler you trust, on a private network.
     """
 
-    def __init__(self, address: str, timeout: float = CONNECT_TIMEOUT) -> None:
+    def __init__(self, address: str, timeout: float = SCHEDULER_TIMEOUT) -> None:
         if not isinstance(address, str) or "://" not in address:
             raise ParameterError(
                 f"scheduler = {address!r} must be a Dask scheduler address such as "
                 "'tcp://host:8786'"
             )
+        t = float(timeout) if not isinstance(timeout, bool) else math.nan
+        if not (math.isfinite(t) and t > 0):
+            raise ParameterError(
+                f"scheduler timeout = {timeout!r} must be a finite number of seconds > 0")
+        self.address = address
+        self.timeout = t
+        deadline = time.monotonic() + t
+        _probe(address, t)
         import distributed
 
-        self.address = address
-        self.timeout = float(timeout)
+        def fail(why: str) -> SchedulerUnavailable:
+            return SchedulerUnavailable(
+                f"scheduler = {address!r}: no Dask scheduler answered within {t:g} s "
+                f"({why}); start one with `dask scheduler`, raise --scheduler-timeout, or "
+                "leave --scheduler unset to run locally")
+
         try:
-            self._client = distributed.Client(address, timeout=self.timeout, set_as_default=False)
-        except (OSError, TimeoutError, ValueError) as exc:
-            raise ParameterError(
-                f"scheduler = {address!r}: cannot connect to a Dask scheduler within "
-                f"{self.timeout:g} s ({type(exc).__name__}: {exc}); start one with "
-                "`dask scheduler` or leave scheduler unset to run locally"
-            ) from None
-        self.workers = max(1, sum(self._client.nthreads().values()))
+            self._client = distributed.Client(
+                address, timeout=max(0.5, deadline - time.monotonic()),
+                set_as_default=False)
+        except Exception as exc:  # noqa: BLE001 - any failure to connect is one message
+            raise fail(f"{type(exc).__name__}: {exc}") from None
+        try:
+            nthreads = self._client.sync(self._client.scheduler.ncores,
+                                         callback_timeout=max(0.5, deadline - time.monotonic()))
+            self.workers = max(1, sum(nthreads.values()))
+        except Exception as exc:  # noqa: BLE001
+            self.close()
+            raise fail(f"no worker count: {type(exc).__name__}: {exc}") from None
         self._scattered: tuple[Any, Any] | None = None  # (func, its future on the cluster)
 
     def _remote(self, func: Callable[[Any], Any]) -> Any:
@@ -226,7 +262,7 @@ class DaskRunner(_Base):
 
 
 def make_runner(
-    workers: int = 1, scheduler: str | None = None, *, timeout: float = CONNECT_TIMEOUT
+    workers: int = 1, scheduler: str | None = None, *, timeout: float = SCHEDULER_TIMEOUT
 ) -> Runner:
     """The runner for ``workers`` local processes or a Dask ``scheduler``.
 
@@ -238,7 +274,7 @@ def make_runner(
     scheduler : str, optional
         A Dask scheduler address: :class:`DaskRunner`.
     timeout : float
-        Seconds allowed to connect to ``scheduler`` [s].
+        Overall deadline for reaching ``scheduler`` [s].
     """
     if scheduler is not None:
         return DaskRunner(scheduler, timeout=timeout)
@@ -247,6 +283,60 @@ def make_runner(
 
 
 # --------------------------------------------------------------------- helpers
+def _probe(address: str, timeout: float) -> None:
+    """Check that a ``tcp://`` peer speaks first with a Dask handshake frame.
+
+    A Dask scheduler writes its handshake as soon as it accepts a connection; its
+    first 8 bytes are the frame length (``struct`` format ``"Q"``, as in
+    ``distributed.comm.tcp``).  Raises :class:`SchedulerUnavailable` if nothing
+    connects or answers within ``timeout`` [s], or the length is not plausible.
+    Other schemes (``tls://``, ``inproc://``, ...) are left to Dask.
+    """
+    import socket
+    import struct
+    from urllib.parse import urlsplit
+
+    parts = urlsplit(address)
+    if parts.scheme != "tcp":
+        return
+    try:
+        host, port = parts.hostname, parts.port or 8786
+    except ValueError:
+        raise ParameterError(f"scheduler = {address!r}: the port is not a number in "
+                             "[0, 65535]") from None
+    if not host:
+        raise ParameterError(f"scheduler = {address!r}: no host; expected tcp://host:port")
+    deadline = time.monotonic() + timeout
+
+    def fail(why: str) -> SchedulerUnavailable:
+        return SchedulerUnavailable(
+            f"scheduler = {address!r}: {why}; start one with `dask scheduler`, raise "
+            "--scheduler-timeout, or leave --scheduler unset to run locally")
+
+    head, connected = b"", False
+    try:
+        with socket.create_connection((host, port), timeout=timeout) as sock:
+            connected = True
+            while len(head) < 8:
+                left = deadline - time.monotonic()
+                if left <= 0:
+                    raise TimeoutError
+                sock.settimeout(left)
+                chunk = sock.recv(8 - len(head))
+                if not chunk:
+                    raise fail("the peer closed the connection without a Dask handshake")
+                head += chunk
+    except TimeoutError:
+        raise fail(f"the peer accepted but sent no Dask handshake within {timeout:g} s"
+                   if connected else f"cannot connect within {timeout:g} s") from None
+    except OSError as exc:
+        raise fail(f"cannot connect ({exc.strerror or exc})") from None
+    (n,) = struct.unpack("Q", head)
+    if not 0 < n <= _MAX_HANDSHAKE:
+        raise fail(f"the service on port {port} is not a Dask scheduler (its first bytes "
+                   f"{head!r} are not a Dask handshake)")
+
+
 def _apply(func: Callable[[Any], Any], item: Any) -> Any:
     """``func(item)`` (a module-level function, so that Dask can resolve ``func``)."""
     return func(item)

@@ -7,7 +7,6 @@ and the compiled backend from one definition.
 
 from flowdivider.physics.forces import (
     flow_force,
-    friction_force,
     lugre_bristle_rate,
     lugre_force,
     stop_force,
@@ -26,7 +25,6 @@ from flowdivider.physics.smooth import smooth_abs, smooth_ramp, smooth_step
 __all__ = [
     "annular_leakage_conductance",
     "flow_force",
-    "friction_force",
     "lugre_bristle_rate",
     "lugre_force",
     "stribeck_level",

@@ -38,38 +38,6 @@ def flow_force(cd, cv, jet_angle, area, dp):
 
 
 @register_jitable
-def friction_force(v, F_c, F_s, v_s, v_eps):
-    r"""Coulomb plus static (Stribeck) friction, smoothed at zero velocity.
-
-    .. math::
-        F_f = \left[F_c + (F_s - F_c)\, e^{-(v/v_s)^2}\right] \tanh(v / v_{\epsilon})
-
-    The Stribeck curve (Armstrong-Helouvry 1994) with a ``tanh`` regularisation of
-    the sign function.  Below ``v_eps`` the friction acts as a very stiff viscous
-    damper of coefficient ``F_s / v_eps``: a spool whose net force is below ``F_s``
-    creeps at a velocity of order ``v_eps``, which over the test times of interest
-    approximates sticking (static friction).
-
-    Parameters
-    ----------
-    v : float or array
-        Spool velocity [m/s].
-    F_c, F_s : float
-        Coulomb and static friction forces [N], ``F_s >= F_c``.
-    v_s : float
-        Stribeck velocity [m/s].
-    v_eps : float
-        Regularisation velocity [m/s].
-
-    Returns
-    -------
-    F : float or array
-        Friction force [N], with the sign of ``v`` (it opposes the motion).
-    """
-    return (F_c + (F_s - F_c) * np.exp(-((v / v_s) ** 2))) * np.tanh(v / v_eps)
-
-
-@register_jitable
 def stribeck_level(v, F_c, F_s, v_s):
     r"""Steady-sliding friction level of the Stribeck curve, ``g(v) > 0`` [N].
 

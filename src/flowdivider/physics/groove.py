@@ -48,10 +48,12 @@ def resistive_flow(dp, R, k):
 
     the root of the quadratic written so that it stays exact and smooth as
     ``k -> 0`` (then ``Q = dp/R``).  ``k = K rho / (2 A^2)`` for a loss coefficient
-    ``K`` referred to the duct velocity ``Q/A`` (Idelchik, *Handbook of Hydraulic
-    Resistance*, 3rd ed. 1994, diagrams 3-1 (sharp-edged entrance, ``K = 0.5``) and
-    4-1 (exit into a large volume, ``K = 1``), plus 1 for the kinetic energy the jet
-    gains at the entrance).
+    ``K`` referred to the duct velocity ``Q/A``.  The bridge uses it on the leg fed
+    from ``P_s`` with ``K = 1 + K_in = 1.5``: the kinetic head the oil gains entering
+    the groove plus the sharp-edged entrance loss ``K_in = 0.5`` (Idelchik, *Handbook of
+    Hydraulic Resistance*, 3rd ed. 1994, diagram 3-1); the exit into the ``P_a`` chamber
+    (diagram 4-1, ``K = 1``) dumps the dynamic head without changing the groove's static
+    pressure, so it does not move the tap.
 
     Parameters
     ----------

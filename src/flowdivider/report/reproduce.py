@@ -25,7 +25,7 @@ from typing import Any
 
 from flowdivider import __version__
 from flowdivider.design import ValveDesign
-from flowdivider.files import write_json
+from flowdivider.files import check_output_dir, write_json
 from flowdivider.report.context import Context, ReproduceConfig
 from flowdivider.report.html import Report
 from flowdivider.report.provenance import provenance_section
@@ -174,13 +174,19 @@ def reproduce(out: str | Path = "report", *, config: ReproduceConfig | None = No
     Parameters
     ----------
     out : str or Path
-        Output directory (created).
+        Output directory (created).  Checked before any work: an existing file, a
+        device, a path under a file or an unwritable directory is a
+        :class:`~flowdivider.errors.ParameterError` naming it.  Run again onto the same
+        directory, the report is replaced and the optimisation resumes its logged run
+        when nothing that decides it changed (a finished run costs no new evaluation),
+        else starts afresh (:func:`flowdivider.report.sections.prepare_run_dir`).
     config : ReproduceConfig, optional
         Budgets, backend, workers, seed (default: the full run).
     progress : callable, optional
         Receives one line per section and calibration step (default: stderr).
     """
     cfg = config or ReproduceConfig()
+    check_output_dir(out, "out")
     say = progress or (lambda _m: None)
     t_all = time.perf_counter()
     rep = Report("flowdivider: the variable-ratio flow divider paper, reproduced")

@@ -7,10 +7,17 @@ from: ``paper``, ``sim`` (this simulation) or ``assumed``.
 
 from __future__ import annotations
 
+import json
 import math
+import shutil
+from pathlib import Path
 
 import numpy as np
 
+from flowdivider import __version__
+from flowdivider.design import ValveDesign
+from flowdivider.errors import ParameterError
+from flowdivider.files import jsonable, write_json
 from flowdivider.report.context import Context
 from flowdivider.report.html import esc, fmt
 from flowdivider.studies.paperdata import TABLE3
@@ -132,6 +139,48 @@ def house_of_quality_section(ctx: Context) -> dict:
     return d
 
 
+#: the reproduction's own record of what decided its optimisation run, in the run directory
+STAMP_NAME = "reproduce_stamp.json"
+#: what an optimisation run directory written by ``reproduce`` may hold (anything else
+#: there is not ours, and is never deleted)
+_RUN_FILES = ("config.json", "evaluations.jsonl", "result.json", "valve_optimization.json",
+              "pareto", STAMP_NAME)
+
+
+def prepare_run_dir(run_dir: Path, stamp: dict) -> bool:
+    """Whether the optimisation in ``run_dir`` resumes; clears it when it must start afresh.
+
+    A rerun of ``reproduce`` onto the same ``--out`` resumes the logged run when the
+    stamp ``run_dir/reproduce_stamp.json`` (package version, algorithm, parameters,
+    backend, budgets, seed, base design) equals ``stamp``: a finished identical run is
+    answered from its log and costs no new evaluation.  When it differs (or is missing
+    or unreadable: a run of an older version) the old run directory is removed and a
+    new run starts, provided it holds only what an optimisation run writes
+    (:data:`_RUN_FILES`, lock and temporary files); otherwise :class:`ParameterError`
+    naming the directory, and nothing is deleted.
+    """
+    if not run_dir.exists():
+        return False
+    if not run_dir.is_dir():
+        raise ParameterError(f"{str(run_dir)!r} exists and is not a directory; remove it "
+                             "or give another --out")
+    try:
+        old = json.loads((run_dir / STAMP_NAME).read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        old = None
+    if old == jsonable(stamp):
+        return True
+    foreign = [p.name for p in run_dir.iterdir()
+               if p.name not in _RUN_FILES and not p.name.startswith(".")
+               and not p.name.endswith((".lock", ".tmp"))]
+    if foreign:
+        raise ParameterError(f"{str(run_dir)!r} holds files that reproduce did not write "
+                             f"({', '.join(sorted(foreign)[:3])}); move them or give another "
+                             "--out")
+    shutil.rmtree(run_dir)
+    return False
+
+
 def optimisation_section(ctx: Context) -> dict:
     """5. Goal attainment (Eq. 15) with GA and Complex-RF, the Pareto front, Table 3."""
     from flowdivider.plots.optimize_plots import plot_convergence, plot_pareto
@@ -144,9 +193,16 @@ def optimisation_section(ctx: Context) -> dict:
     names = tuple(DEFAULT_BOUNDS)
     bounds = [DEFAULT_BOUNDS[n] for n in names]
     budget = cfg.optimisation_budget()
+    run_dir = ctx.out / "optimisation"
+    stamp = {"flowdivider": __version__, "algorithm": "both", "names": list(names),
+             "backend": cfg.backend, "budget": budget, "pareto_budget": budget,
+             "seed": cfg.seed, "design": repr(ValveDesign())}
+    resume = prepare_run_dir(run_dir, stamp)
+    run_dir.mkdir(parents=True, exist_ok=True)
+    write_json(run_dir / STAMP_NAME, stamp)  # first: a killed rerun resumes too
     res = optimize_valve(algorithm="both", names=names, backend=cfg.backend, budget=budget,
                          seed=cfg.seed, workers=cfg.workers or (1 if cfg.quick else None),
-                         out=ctx.out / "optimisation", pareto_budget=budget)
+                         out=run_dir, pareto_budget=budget, resume=resume)
     rep.figure(plot_convergence(res.runs, figs / "convergence.png", names, bounds),
                "Convergence of each optimiser (best max |lambda| versus evaluations) and "
                "the best point's parameters, normalised to their bounds.")

@@ -41,9 +41,29 @@ from flowdivider.scenarios.loads import Load, LoadContext, OrificeLoad, SettingL
 from flowdivider.scenarios.signals import Constant, Ramp, Segment, Signal, segments, stepper
 from flowdivider.sizing import Sizing, fixed_orifice_area, size_design
 from flowdivider.steady import desired_shares
-from flowdivider.validate import in_range, positive
+from flowdivider.validate import (
+    FLOW_HINTS,
+    PRESSURE_HINTS,
+    finite,
+    in_range,
+    plausible,
+    positive,
+)
 
 SCENARIO_NAMES = ("standard", "rig", "ratio-step")
+
+#: plausible ranges of the operating inputs [SI], (low, high): a value outside is
+#: refused with a hint at the unit it was probably typed in (``Qs = 60`` -> "did you
+#: mean 60 L/min?", ``dP_fixed = 154`` -> "did you mean 154 kPa?").  Source flow
+#: 1 mL/s to 100 L/s (6000 L/min); pressures (load settings and pressures, the rig's
+#: fixed-orifice drop, a load step ``dP_L > 0``) 10 kPa (0.1 bar) to 100 MPa (1000 bar)
+#: for a hydraulic valve; the oil temperature -30 to 120 degC (mineral oil's range;
+#: a value in kelvin is hinted).
+PLAUSIBLE = {
+    "Qs": (1e-6, 0.1),
+    "pressure": (1e4, 1e8),
+    "temperature": (-30.0, 120.0),
+}
 
 
 @dataclass(frozen=True)
@@ -203,16 +223,18 @@ class Scenario:
             in_range("phi_frac_after", self.phi_frac_after, 0.0, 1.0, low_open=True,
                      high_open=True)
         if self.Qs is not None:
-            positive("Qs", self.Qs, "m^3/s")
+            _plausible_flow("Qs", self.Qs)
         if self.load not in LOAD_BUILDERS:
             raise ParameterError(
                 f"load = {self.load!r} is not one of {', '.join(map(repr, LOAD_BUILDERS))}")
         if self.PL1_after is not None:
-            positive("PL1_after", self.PL1_after, "Pa")
-        positive("P_L0", self.P_L0, "Pa")
-        in_range("dP_L", self.dP_L, 0.0, self.P_L0, unit="Pa")
+            _plausible_pressure("PL1_after", self.PL1_after)
+        _plausible_pressure("P_L0", self.P_L0)
         if self.dP_fixed is not None:
-            positive("dP_fixed", self.dP_fixed, "Pa")
+            _plausible_pressure("dP_fixed", self.dP_fixed)
+        in_range("dP_L", self.dP_L, 0.0, self.P_L0, unit="Pa")
+        if self.dP_L != 0.0:  # 0: no load step
+            _plausible_pressure("dP_L", self.dP_L)
         positive("tau_load", self.tau_load, "s")
         positive("A_cb", self.A_cb, "m^2")
         positive("rotate_time", self.rotate_time, "s")
@@ -225,7 +247,7 @@ class Scenario:
         positive("volume_factor", self.volume_factor)
         if self.pilot_fraction is not None:
             in_range("pilot_fraction", self.pilot_fraction, 0.0, 10.0)
-        in_range("temperature", self.temperature, -30.0, 120.0, low_open=False, unit="degC")
+        _plausible_temperature(self.temperature)
         if self.t_max is not None:
             in_range("t_max", self.t_max, self.t_end, 3600.0, low_open=False, unit="s")
 
@@ -355,6 +377,26 @@ class Scenario:
             phi_frac_desired=self.phi_frac if self.phi_frac_after is None
             else self.phi_frac_after,
             cda_ratio=float(p[m.P_AO1] / p[m.P_AO2]), qs=float(qs), loads=loads)
+
+
+def _plausible_flow(name: str, value: float) -> None:
+    positive(name, value, "m^3/s")
+    plausible(name, value, *PLAUSIBLE["Qs"], "m^3/s", FLOW_HINTS)
+
+
+def _plausible_pressure(name: str, value: float) -> None:
+    positive(name, value, "Pa")
+    plausible(name, value, *PLAUSIBLE["pressure"], "Pa", PRESSURE_HINTS)
+
+
+def _plausible_temperature(value: float) -> None:
+    lo, hi = PLAUSIBLE["temperature"]
+    v = finite("temperature", value)
+    if not lo <= v <= hi:
+        hint = (f"; did you mean {v:g} K = {v - 273.15:.4g} degC?"
+                if lo <= v - 273.15 <= hi else "")
+        raise ParameterError(f"temperature = {v:g} degC is outside the accepted range "
+                             f"[{lo:g}, {hi:g}] degC{hint}")
 
 
 def _initial_load_flows(p: np.ndarray, signals) -> tuple[float, float]:
@@ -487,7 +529,7 @@ def stepper_rotation(phi_frac: float, phi_frac_after: float, step_frac: float,
 def get_scenario(name: str, **options: Any) -> Scenario:
     """A scenario by name (``standard``, ``rig``, ``ratio-step``) with options."""
     makers = {"standard": standard_test, "rig": rig_test, "ratio-step": ratio_step}
-    if name not in makers:
+    if not isinstance(name, str) or name not in makers:
         raise ParameterError(
             f"scenario = {name!r} is not one of {', '.join(SCENARIO_NAMES)}")
     return makers[name](**options)

@@ -14,7 +14,7 @@ post-processes chunk ``k-1`` and prepares ``k+1``.
 from __future__ import annotations
 
 import sys
-from collections.abc import Iterator, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -24,12 +24,20 @@ import numpy as np
 from flowdivider import model as m
 from flowdivider.design import ValveDesign
 from flowdivider.errors import ParameterError, SolverError
-from flowdivider.scenarios.scenario import Prepared, Scenario, standard_test
+from flowdivider.scenarios.scenario import Prepared, Scenario
 from flowdivider.simulation.postprocess import load_flows, series, summaries, to_result
 from flowdivider.simulation.reference import ATOL, RTOL
 from flowdivider.simulation.result import BatchResult, RunStatus, run_stats
-from flowdivider.simulation.run import check_backend, initial_state, integrate, until_steady
+from flowdivider.simulation.run import (
+    check_backend,
+    check_options,
+    check_scenario,
+    initial_state,
+    integrate,
+    until_steady,
+)
 from flowdivider.steady import static_equilibrium
+from flowdivider.validate import of_type
 
 
 @dataclass(frozen=True)
@@ -61,10 +69,15 @@ class _Collector:
         """The scenario made concrete for the designs ``idx``; refusals recorded."""
         preps: dict[int, Prepared] = {}
         for i in idx:
+            d = designs[i]
+            if not isinstance(d, ValveDesign):
+                self.fail(i, RunStatus.REFUSED, f"designs[{i}] = {_short(d)} is not a "
+                          f"ValveDesign but {type(d).__name__}")
+                continue
             try:
-                preps[i] = scenario.prepare(designs[i], self.opt.effects)
-            except (ParameterError, SolverError) as exc:
-                self.fail(i, RunStatus.REFUSED, str(exc))
+                preps[i] = scenario.prepare(d, self.opt.effects)
+            except Exception as exc:  # noqa: BLE001 - any failure of one design is its own
+                self.fail(i, RunStatus.REFUSED, _message(exc))
         return preps
 
     def _summarise(self, idx: list[int], preps: list[Prepared], Y,
@@ -77,14 +90,14 @@ class _Collector:
         opt = self.opt
         try:
             return summaries(preps, Y, OUT, UU, opt.backend, stats, opt.metrics)
-        except (ParameterError, SolverError):  # find the run(s) at fault
+        except Exception:  # noqa: BLE001 - find the run(s) at fault
             rows = []
             for r in range(len(idx)):
                 try:
                     rows += summaries(preps[r:r + 1], Y[r:r + 1], OUT[r:r + 1],
                                       UU[r:r + 1], opt.backend, stats[r:r + 1], opt.metrics)
-                except (ParameterError, SolverError) as exc:
-                    self.fail(idx[r], RunStatus.POSTPROCESS_FAILED, str(exc))
+                except Exception as exc:  # noqa: BLE001
+                    self.fail(idx[r], RunStatus.POSTPROCESS_FAILED, _message(exc))
                     rows.append(None)
             return rows
 
@@ -131,9 +144,13 @@ def simulate_batch(designs: Sequence[ValveDesign], scenario: Scenario | None = N
 
     Parameters
     ----------
-    designs : sequence of ValveDesign
-    scenario : Scenario, optional
-        Default: the standard test.
+    designs : sequence (or iterable) of ValveDesign
+        An entry that is not a ValveDesign is reported as ``REFUSED``, like a design
+        that fails any stage for any reason (its message then names the exception);
+        the rest of the batch completes.
+    scenario : Scenario or str, optional
+        Default: the standard test; a name as in :func:`~flowdivider.simulation.run.
+        simulate`.
     backend, effects, rtol, atol, metrics
         As :func:`~flowdivider.simulation.run.simulate`.
     parallel : bool
@@ -146,11 +163,21 @@ def simulate_batch(designs: Sequence[ValveDesign], scenario: Scenario | None = N
     Returns
     -------
     BatchResult
+
+    Raises
+    ------
+    ParameterError
+        For an argument of the wrong type or value (``designs`` not a sequence,
+        an unknown scenario or backend), naming it; never for one design.
     """
     check_backend(backend)
-    if not isinstance(chunk, int | np.integer) or chunk < 1:
+    designs = _check_designs(designs)
+    scenario = check_scenario(scenario)
+    check_options(effects, rtol, atol, metrics)
+    for name, flag in (("parallel", parallel), ("keep_series", keep_series)):
+        of_type(name, flag, bool | np.bool_, "True or False")
+    if isinstance(chunk, bool) or not isinstance(chunk, int | np.integer) or chunk < 1:
         raise ParameterError(f"chunk = {chunk!r} must be a whole number >= 1")
-    scenario = scenario or standard_test()
     opt = _Options(backend, effects, rtol, ATOL if atol is None else np.asarray(atol, float),
                    metrics, parallel, keep_series)
     acc = _Collector(len(designs), opt)
@@ -170,20 +197,45 @@ def simulate_batch(designs: Sequence[ValveDesign], scenario: Scenario | None = N
     return acc.result()
 
 
+def _short(value: object) -> str:
+    shown = repr(value)
+    return shown if len(shown) <= 60 else shown[:57] + "..."
+
+
+def _message(exc: Exception) -> str:
+    """A failure's message for ``BatchResult.messages``: a flowdivider error as it is,
+    any other (a bug or an arithmetic failure) with its type, so it is recognisable."""
+    if isinstance(exc, ParameterError | SolverError):
+        return str(exc)
+    return f"{type(exc).__name__}: {exc}"
+
+
+def _check_designs(designs: object) -> list:
+    """The batch's designs as a list (entries are checked one by one, later)."""
+    if isinstance(designs, ValveDesign):
+        raise ParameterError("designs must be a sequence of ValveDesign, not one design; "
+                             "pass [design], or use simulate(design)")
+    if designs is None or isinstance(designs, str | bytes | dict) or not isinstance(
+            designs, Iterable):
+        raise ParameterError(f"designs = {_short(designs)} must be a sequence of "
+                             f"ValveDesign, not {type(designs).__name__}")
+    return list(designs)
+
+
 def _run_reference(acc: _Collector, i: int, prep: Prepared) -> None:
     """One design on the reference backend, through the stages, into ``acc``."""
     try:
         y0 = initial_state(prep, compiled=False)
-    except SolverError as exc:
-        acc.fail(i, RunStatus.NO_EQUILIBRIUM, str(exc))
+    except Exception as exc:  # noqa: BLE001 - the design's failure, recorded
+        acc.fail(i, RunStatus.NO_EQUILIBRIUM, _message(exc))
         return
     try:
         Y, stats = integrate(prep, y0, "scipy", acc.opt.rtol, acc.opt.atol)
-    except (ParameterError, SolverError) as exc:
-        acc.fail(i, RunStatus.SOLVER_FAILED, str(exc))
+        got = until_steady([prep], [Y], [stats], "scipy", acc.opt.rtol, acc.opt.atol,
+                           outputs=series)[0]
+    except Exception as exc:  # noqa: BLE001
+        acc.fail(i, RunStatus.SOLVER_FAILED, _message(exc))
         return
-    got = until_steady([prep], [Y], [stats], "scipy", acc.opt.rtol, acc.opt.atol,
-                       outputs=series)[0]
     if isinstance(got, str):
         acc.fail(i, RunStatus.SOLVER_FAILED, got)
         return
@@ -229,8 +281,8 @@ def _fast_launch(acc: _Collector, preps: dict[int, Prepared], executor) -> _Job 
         if not ok[k]:  # fall back to the robust (scipy) static solve
             try:
                 Y0[k] = static_equilibrium(preps[i].p, preps[i].u0)
-            except SolverError as exc:
-                acc.fail(i, RunStatus.NO_EQUILIBRIUM, str(exc))
+            except Exception as exc:  # noqa: BLE001 - the design's failure, recorded
+                acc.fail(i, RunStatus.NO_EQUILIBRIUM, _message(exc))
                 continue
         run.append(k)
     if not run:

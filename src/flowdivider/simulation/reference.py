@@ -33,8 +33,8 @@ from flowdivider.scenarios.signals import Segment, interp_inputs
 RTOL = 1e-6
 ATOL = 1e-6 * m.STATE_SCALE
 #: work limit of one reference run [right-hand-side calls]: a normal standard test needs
-#: ~3,500; a design whose spool creeps inside the friction regularisation band for the
-#: whole record can need millions (minutes), which an optimisation must not wait for
+#: ~1,500; a pathological design (a limit cycle, a spool hammering a stop) can need
+#: millions (minutes), which an optimisation must not wait for
 MAX_NFEV = 200_000
 
 
@@ -89,9 +89,9 @@ def run_reference(y0: np.ndarray, p: np.ndarray, segs: Sequence[Segment], t_out:
         except _WorkLimit as exc:
             raise SolverError(
                 f"the reference solver ({method}) gave up at t = {exc.args[0]:.6g} s in the "
-                f"{where} after {max_nfev} right-hand-side calls; likely cause: the spool "
-                "creeping inside the friction band (raise v_eps) or a very slow design; "
-                "the fast backend handles such runs") from None
+                f"{where} after {max_nfev} right-hand-side calls; likely cause: a sustained "
+                "oscillation (flowdivider stability) or a very slow design; the fast "
+                "backend handles such runs") from None
         except (ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
             raise SolverError(
                 f"the reference solver ({method}) failed at t = {seg.t0:.6g} s (start of a "

@@ -24,12 +24,19 @@ import numpy as np
 from flowdivider import model as m
 from flowdivider.design import ValveDesign
 from flowdivider.errors import ParameterError, SolverError
-from flowdivider.scenarios.scenario import Prepared, Scenario, standard_test
+from flowdivider.scenarios.scenario import (
+    SCENARIO_NAMES,
+    Prepared,
+    Scenario,
+    get_scenario,
+    standard_test,
+)
 from flowdivider.scenarios.signals import segments
 from flowdivider.simulation.postprocess import finish
 from flowdivider.simulation.reference import ATOL, RTOL, run_reference
 from flowdivider.simulation.result import SimulationResult, run_stats
 from flowdivider.steady import static_equilibrium
+from flowdivider.validate import finite_array, in_range, of_type, real
 
 #: the simulation backends, by name (the first is the default)
 BACKENDS = ("fast", "scipy")
@@ -37,8 +44,51 @@ BACKENDS = ("fast", "scipy")
 
 def check_backend(backend: str) -> None:
     """Raise :class:`ParameterError` unless ``backend`` is one of :data:`BACKENDS`."""
-    if backend not in BACKENDS:
+    if not isinstance(backend, str) or backend not in BACKENDS:
         raise ParameterError(f"backend = {backend!r} is not one of {', '.join(BACKENDS)}")
+
+
+def check_design(design: object, name: str = "design") -> ValveDesign:
+    """``design`` if it is a :class:`ValveDesign`; None gives the paper's (Table 3).
+
+    Raises
+    ------
+    ParameterError
+        For anything else (a dict, a path, a string), naming the argument.
+    """
+    if design is None:
+        return ValveDesign()
+    return of_type(name, design, ValveDesign, "a ValveDesign (or None for Table 3)")
+
+
+def check_scenario(scenario: object) -> Scenario:
+    """``scenario`` as a :class:`Scenario`: None is the standard test, and a name
+    (``"standard"``, ``"rig"``, ``"ratio-step"``) is looked up with
+    :func:`~flowdivider.scenarios.scenario.get_scenario` (its default options).
+
+    Raises
+    ------
+    ParameterError
+        For an unknown name or another type, naming the argument.
+    """
+    if scenario is None:
+        return standard_test()
+    if isinstance(scenario, str):
+        return get_scenario(scenario)
+    return of_type("scenario", scenario, Scenario,
+                   f"a Scenario or one of the names {', '.join(SCENARIO_NAMES)}")
+
+
+def check_options(effects: object, rtol: object, atol: object, metrics: object) -> None:
+    """The keyword options shared by ``simulate`` and ``simulate_batch``."""
+    if effects is not None:
+        of_type("effects", effects, m.Effects, "an Effects (or None)")
+    in_range("rtol", real("rtol", rtol), 0.0, 1.0, low_open=True, high_open=True)
+    if atol is not None:
+        a = finite_array("atol", np.ravel(atol))
+        if (a <= 0).any():
+            raise ParameterError("atol must be positive (one value, or one per state)")
+    of_type("metrics", metrics, bool | np.bool_, "True or False")
 
 
 def initial_state(prep: Prepared, compiled: bool) -> np.ndarray:
@@ -206,7 +256,9 @@ def simulate(design: ValveDesign | None = None, scenario: Scenario | None = None
     Parameters
     ----------
     design : ValveDesign, optional
-    scenario : Scenario, optional
+    scenario : Scenario or str, optional
+        A scenario, or its name (``"standard"``, ``"rig"``, ``"ratio-step"``: the
+        scenario with its default options, :func:`~flowdivider.scenarios.get_scenario`).
     backend : ``"fast"`` (compiled, default) or ``"scipy"`` (reference)
     effects : Effects, optional
         Which non-ideal effects are on (``Effects.ideal()``: the paper's ideal model).
@@ -224,11 +276,16 @@ def simulate(design: ValveDesign | None = None, scenario: Scenario | None = None
 
     Raises
     ------
+    ParameterError
+        For an argument of the wrong type or value (named), a design the scenario
+        cannot size.
     SolverError
         If no initial equilibrium exists or the integration fails (names the time).
     """
     check_backend(backend)
-    prep = (scenario or standard_test()).prepare(design, effects)
+    design, scenario = check_design(design), check_scenario(scenario)
+    check_options(effects, rtol, atol, metrics)
+    prep = scenario.prepare(design, effects)
     y0 = initial_state(prep, compiled=backend == "fast")
     Y, stats = integrate(prep, y0, backend, rtol, atol)
     from flowdivider.simulation.postprocess import series, verdicts

@@ -229,6 +229,29 @@ class ValveObjective:
             return ev.vector() / np.asarray(self.spec.goals)
         return self.spec(ev.vector())
 
+    def run_config(self) -> dict:
+        """Everything that decides a value, JSON-ready, for the run's configuration
+        (:func:`flowdivider.optimize.minimize`): a resume with another base design
+        (any field), scenario or scenario option, backend, temperature, parameter
+        list, goal, weight or form is refused, naming the setting that differs."""
+        from flowdivider.files import jsonable
+        from flowdivider.scenarios.scenario import get_scenario
+
+        options = get_scenario(self.scenario_name).to_dict()
+        options.pop("temperature", None)  # the run's own, below
+        return jsonable({
+            "parameters": list(self.names),
+            "base_design": {n: getattr(self.base, n) for n in self.base.names()},
+            "scenario": self.scenario_name,
+            "scenario_options": options,
+            "backend": self.backend,
+            "temperature": self.temperature,
+            "goals": dict(self.goals),
+            "weights": dict(self.weights),
+            "form": self.form,
+            "vector": self.vector,
+        })
+
     def describe(self) -> str:
         """Stable text for run configurations (a resume with other goals, or at another
         oil temperature, is refused)."""

@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from flowdivider.design import ValveDesign
-from flowdivider.errors import ParameterError
+from flowdivider.errors import ParameterError, SolverError
 from flowdivider.files import write_json
 from flowdivider.fluid import RATED_TEMPERATURE
 from flowdivider.studies.objectives import (
@@ -116,11 +116,53 @@ def parse_bounds(items: list[str] | None, names: tuple[str, ...]) -> dict[str, t
             raise ParameterError(f"--bounds {item!r}: LOW and HIGH must be numbers") from None
         if not (np.isfinite(lo) and np.isfinite(hi)) or not lo < hi:
             raise ParameterError(f"--bounds {item!r}: need finite LOW < HIGH")
+        _check_field_range(name, lo, hi, f"--bounds {item!r}")
         bounds[name] = (lo, hi)
     missing = [n for n in names if n not in bounds]
     if missing:
         raise ParameterError(f"no bounds for {', '.join(missing)}: give --bounds NAME=LO:HI")
     return bounds
+
+
+def _check_field_range(name: str, lo: float, hi: float, what: str) -> None:
+    """``[lo, hi]`` inside ``ValveDesign``'s range of ``name`` (its field metadata)."""
+    m = ValveDesign.field_info()[name]
+    f_lo, f_hi = m["bounds"]
+    below = lo <= f_lo if m["low_open"] else lo < f_lo
+    above = hi >= f_hi if m["high_open"] else hi > f_hi
+    if below or above:
+        unit = "" if m["unit"] == "-" else f" {m['unit']}"
+        rng = (f"{'(' if m['low_open'] else '['}{f_lo:g}, {f_hi:g}"
+               f"{')' if m['high_open'] else ']'}")
+        raise ParameterError(f"{what}: {name} ({m['description']}) must lie in {rng}{unit}")
+
+
+def check_box(names: tuple[str, ...], bounds: dict, base: ValveDesign) -> None:
+    """Refuse, before any work, a box no design of which can be built: each bound
+    outside its parameter's range (``ValveDesign`` field metadata), or a centre
+    design (``base`` with ``names`` at the middle of their bounds) that the design
+    checks or the sizing refuse (e.g. ``Fo = 1e-9``, or ``--set`` making every
+    candidate unbuildable).  :class:`ParameterError` naming the bound or the design.
+    """
+    from flowdivider.optimize.checks import as_bounds
+    from flowdivider.sizing import size_design
+
+    missing = [n for n in names if n not in bounds]
+    if missing:
+        raise ParameterError(f"bounds: no bounds for {', '.join(missing)}")
+    as_bounds([bounds[n] for n in names])
+    for n in names:
+        lo, hi = map(float, bounds[n])
+        _check_field_range(n, lo, hi, f"bounds {n} = ({lo:g}, {hi:g})")
+    centre = {n: 0.5 * (float(bounds[n][0]) + float(bounds[n][1])) for n in names}
+    where = ", ".join(f"{n} = {v:.4g}" for n, v in centre.items())
+    try:
+        size_design(base.with_values(**centre))
+    except (ParameterError, ValueError, ArithmeticError) as exc:
+        raise ParameterError(
+            f"bounds: the design at the centre of the bounds ({where}), with every other "
+            f"parameter from the base design, cannot be built ({exc}); check --bounds, "
+            "--set and --design") from None
 
 
 def optimize_valve(*, algorithm: str = "both", names: tuple[str, ...] = tuple(DEFAULT_BOUNDS),
@@ -131,7 +173,8 @@ def optimize_valve(*, algorithm: str = "both", names: tuple[str, ...] = tuple(DE
                    workers: int | None = None, scheduler: str | None = None,
                    out: str | Path | None = None, resume: bool = False,
                    progress: bool = False, pareto_budget: int = 0,
-                   temperature: float = RATED_TEMPERATURE) -> ValveOptimization:
+                   temperature: float = RATED_TEMPERATURE,
+                   scheduler_timeout: float | None = None) -> ValveOptimization:
     """Minimise Eq. 15's ``max |lambda|`` over ``names`` within ``bounds``.
 
     Parameters
@@ -150,13 +193,27 @@ def optimize_valve(*, algorithm: str = "both", names: tuple[str, ...] = tuple(DE
     scenario, backend : str
         The test run for each design and the integrator.
     budget, seed, workers, scheduler, out, resume, progress
-        As for :func:`flowdivider.optimize.minimize` (``budget`` per algorithm).
+        As for :func:`flowdivider.optimize.minimize` (``budget`` per algorithm);
+        ``resume="auto"`` continues an identical run in ``out`` (a finished one costs
+        no evaluation) and starts afresh when the configuration differs.  ``out`` is
+        locked for the whole run (a second run on it is refused).
+    scheduler_timeout : float, optional
+        Overall deadline [s] for connecting to and hearing from ``scheduler``
+        (default :data:`flowdivider.optimize.runners.SCHEDULER_TIMEOUT`).
     pareto_budget : int
         If ``> 0``, also an NSGA-II front of the three goal objectives.
     temperature : float
         Oil temperature [degC] at which every design is simulated and linearised
         (default the rated 40; the designs are sized at 40 degC).  It is part of the
         run's configuration: a resume at another temperature is refused.
+
+    Raises
+    ------
+    ParameterError
+        Bad arguments, before any work: bounds outside a parameter's range, or a box
+        whose centre design cannot be built (:func:`check_box`).
+    SolverError
+        Every evaluated design failed or was unstable (no best design).
     """
     if algorithm not in ALGORITHMS:
         raise ParameterError(f"algorithm = {algorithm!r} is not one of {', '.join(ALGORITHMS)}")
@@ -171,6 +228,7 @@ def optimize_valve(*, algorithm: str = "both", names: tuple[str, ...] = tuple(DE
     for k, g in goals.items():
         if not (np.isfinite(g) and g > 0):
             raise ParameterError(f"goal {k} = {g!r} must be a finite number > 0")
+    check_box(names, bounds, base)
     b = [bounds[n] for n in names]
     obj = ValveObjective(names=names, base=base, scenario_name=scenario, backend=backend,
                          goals=tuple(goals.items()), weights=tuple(weights.items()), form=form,
@@ -178,23 +236,51 @@ def optimize_valve(*, algorithm: str = "both", names: tuple[str, ...] = tuple(DE
     outp = Path(out) if out else None
     run = dict(budget=budget, seed=seed, workers=workers, scheduler=scheduler, resume=resume,
                progress=progress)
-    runs = _run_goal_attainment(obj, b, algorithm, outp, run)
-    pareto = None
-    if pareto_budget > 0:
-        from flowdivider.optimize.nsga import pareto_front
-
-        vec = ValveObjective(names=names, base=base, scenario_name=scenario, backend=backend,
-                             goals=tuple(goals.items()), weights=tuple(weights.items()),
-                             vector=True, temperature=obj.temperature)
-        pareto = pareto_front(vec, b, 3, out=(outp / "pareto") if outp else None,
-                              **{**run, "budget": pareto_budget})
+    if scheduler_timeout is not None:
+        run["timeout"] = scheduler_timeout
     config = {"algorithm": algorithm, "budget": budget, "seed": seed, "goals": goals,
               "weights": weights, "form": form, "bounds": bounds, "scenario": scenario,
               "backend": backend, "temperature": obj.temperature}
-    result = _summarise(obj, runs, pareto, config)
-    if outp is not None:
-        write_json(outp / RESULT_NAME, result.to_dict())
+    with _locked(outp):
+        runs = _run_goal_attainment(obj, b, algorithm, outp, run)
+        _refuse_all_failed(runs, outp)
+        pareto = None
+        if pareto_budget > 0:
+            from flowdivider.optimize.nsga import pareto_front
+
+            vec = ValveObjective(names=names, base=base, scenario_name=scenario,
+                                 backend=backend, goals=tuple(goals.items()),
+                                 weights=tuple(weights.items()), vector=True,
+                                 temperature=obj.temperature)
+            pareto = pareto_front(vec, b, 3, out=(outp / "pareto") if outp else None,
+                                  **{**run, "budget": pareto_budget})
+        result = _summarise(obj, runs, pareto, config)
+        if outp is not None:
+            write_json(outp / RESULT_NAME, result.to_dict())
     return result
+
+
+def _locked(out: Path | None):
+    """The run directory's lock for the whole run (evaluations and result files)."""
+    import contextlib
+
+    from flowdivider.optimize.runlog import RunLock
+
+    return RunLock(out) if out is not None else contextlib.nullcontext()
+
+
+def _refuse_all_failed(runs: dict[str, Any], out: Path | None) -> None:
+    """:class:`SolverError` (exit 1) when no evaluated design was feasible: there is no
+    best design to report (never a NaN ``best``)."""
+    from flowdivider.optimize.evaluate import PENALTY
+
+    if any(r.fun < PENALTY for r in runs.values()):
+        return
+    n = sum(r.evaluations for r in runs.values())
+    where = f"; every evaluation is in {out / 'evaluations.jsonl'}" if out is not None else ""
+    raise SolverError(
+        f"optimisation failed: all {n} evaluated designs failed or were unstable, so there "
+        f"is no best design{where}; widen or move --bounds, or check the base design")
 
 
 def _run_goal_attainment(obj: ValveObjective, bounds: list, algorithm: str,
