@@ -267,17 +267,86 @@ class ValveDesign:
         except ParameterError as e:
             raise InputFileError(f"{where}: {e}") from None
 
-    def to_toml(self, path: str | Path | None = None) -> str:
-        """Write the design as TOML (all parameters, SI, units as comments)."""
-        lines = ["# flowdivider valve design (SI units)", "[design]"]
-        info = self.field_info()
-        for name, value in self.to_dict().items():
-            i = info[name]
-            lines.append(f"{name} = {value!r}  # [{i['unit']}] {i['description']}")
-        text = "\n".join(lines) + "\n"
+    def to_toml(self, path: str | Path | None = None, *, template: bool = False) -> str:
+        """The design as TOML (all parameters, SI, units as comments); written to
+        ``path`` if given.
+
+        ``template=True`` gives :meth:`template_toml`'s fully commented text instead
+        of one line per parameter.  Either text loads back unchanged with
+        :meth:`from_toml` (``repr`` of a float round-trips exactly).
+        """
+        if template:
+            text = self.template_toml()
+        else:
+            lines = ["# flowdivider valve design (SI units)", "[design]"]
+            info = self.field_info()
+            for name, value in self.to_dict().items():
+                i = info[name]
+                lines.append(f"{name} = {_toml_float(value)}  # [{i['unit']}] "
+                             f"{i['description']}")
+            text = "\n".join(lines) + "\n"
         if path is not None:
-            Path(path).write_text(text)
+            Path(path).write_text(text, encoding="utf-8")
         return text
+
+    def template_toml(self) -> str:
+        """A commented TOML of every parameter, grouped by the field metadata ``group``.
+
+        Each key is preceded by comments giving its meaning, unit, default (the paper
+        design's value), accepted range, group and source; the value is this design's
+        (SI).  TOML allows one table here (``[design]``), so the groups are comment
+        headers inside it.  ``ValveDesign.from_toml`` of the text gives back ``self``.
+        """
+        info = self.field_info()
+        groups: dict[str, list[str]] = {}
+        for name, m in info.items():
+            groups.setdefault(m["group"], []).append(name)
+        lines = list(_TEMPLATE_HEAD) + ["", "[design]"]
+        for group, names in groups.items():
+            title = _GROUP_TITLES.get(group, group)
+            lines += ["", f"# {'=' * 78}", f"# {group}: {title}", f"# {'=' * 78}"]
+            for name in names:
+                m = info[name]
+                lo, hi = m["bounds"]
+                rng = (f"{'(' if m['low_open'] else '['}{lo:g}, {hi:g}"
+                       f"{')' if m['high_open'] else ']'}")
+                lines += ["", f"# {name}: {m['description']}",
+                          f"#   unit: {m['unit']}   default: {m['default']:.6g}   "
+                          f"accepted range: {rng}   group: {group}",
+                          f"#   source: {m['source']}",
+                          f"{name} = {_toml_float(getattr(self, name))}  # [{m['unit']}]"]
+        return "\n".join(lines) + "\n"
+
+
+def _toml_float(v: float) -> str:
+    """A float as a TOML number that reads back exactly (``repr``; TOML has inf, nan)."""
+    return repr(float(v))
+
+
+#: what each ``group`` of the field metadata means (template section headers)
+_GROUP_TITLES = {
+    "optimised": "the five parameters the paper optimised (Table 3)",
+    "fixed": "fixed by the paper for the optimisation (Sec. 4)",
+    "fluid": "the hydraulic oil, at the rated 40 degC",
+    "operating": "the nominal operating point the design targets refer to",
+    "assumed": "not given by the paper: defaults of the design reconstruction "
+               "(docs/model.md)",
+}
+
+#: the head of :meth:`ValveDesign.template_toml`
+_TEMPLATE_HEAD = (
+    "# flowdivider valve design template: every parameter of ValveDesign.",
+    "#",
+    "# All values are SI: m, m^2, m^3, m^3/s, Pa, Pa s, kg, N, rad (13.3 mm is 0.0133).",
+    "# Edit the values you need; a parameter left out keeps the paper design's",
+    "# default, so you may delete every line you do not change.  Then:",
+    "#   flowdivider design show --design FILE        the resolved design",
+    "#   flowdivider simulate --design FILE           the standard test",
+    "# Ranges: ( ) exclude the bound, [ ] include it.  Across parameters the design",
+    "# also needs F_s >= F_c, h_g < b, delta <= 0.01 r, d_shaft < 2 r,",
+    "# V_b0 > pi r^2 x_stop, shaft_ends in {0, 1, 2} and Fo_mode in {0, 1}.",
+    "# Only the table [design] is allowed; values must be numbers.",
+)
 
 
 #: largest design file read [bytes] (a design is a few kB; this refuses a wrong file,

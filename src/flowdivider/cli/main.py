@@ -25,6 +25,7 @@ COMMANDS = (
     "metrics",
     "stability",
     "steady",
+    "design",
     "sensitivity",
     "optimize",
     "reproduce",
@@ -85,8 +86,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SolverError as e:
         print_error(e)
         return 1
-    except KeyboardInterrupt:
-        print("error: interrupted", file=sys.stderr)
+    except KeyboardInterrupt:  # one line; a command may say how to continue (--resume)
+        hint = getattr(args, "on_interrupt", None)
+        raw = list(argv) if argv is not None else sys.argv[1:]
+        print(f"error: {hint(raw, args) if hint else 'interrupted'}", file=sys.stderr)
         return 130
     except BrokenPipeError:
         return 0

@@ -1,8 +1,20 @@
-"""``flowdivider optimize``: goal-attainment optimisation of a design (paper Eq. 15)."""
+"""``flowdivider optimize``: goal-attainment optimisation of a design (paper Eq. 15).
+
+On stderr (with ``--progress``, the default) the total budget is stated before any
+work; the text output gives the objectives with their units and the winning
+algorithm; a Ctrl-C ends with one line giving the command that resumes the run
+(:func:`interrupt_message`, used by :func:`flowdivider.cli.main.main`).  Messages of
+the library that name its Python arguments (``out = ...``, ``resume=True``) are
+re-worded with the flags (:func:`flag_names`).
+"""
 
 from __future__ import annotations
 
 import argparse
+import math
+import re
+import shlex
+import sys
 from pathlib import Path
 
 from flowdivider.cli._common import add_design_args, finite_float, load_design, positive_int
@@ -16,7 +28,8 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
                                    "by side; every evaluation is logged under --out.")
     p.add_argument("--algorithm", default="both", metavar="NAME", help="ga, complex or both")
     p.add_argument("--budget", type=int, default=400, metavar="N",
-                   help="evaluations per algorithm (default 400)")
+                   help="evaluations per algorithm (default 400; --algorithm both "
+                        "runs two, so twice the budget in total)")
     p.add_argument("--seed", type=int, default=1, metavar="S")
     p.add_argument("--workers", type=int, metavar="W",
                    help="worker processes (default: all local cores; more than the cores "
@@ -52,7 +65,7 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
     p.add_argument("--progress", action=argparse.BooleanOptionalAction, default=True,
                    help="progress on stderr (default on)")
     add_design_args(p)
-    p.set_defaults(func=run)
+    p.set_defaults(func=run, on_interrupt=interrupt_message)
 
 
 def _pairs(items: list[str], what: str) -> dict[str, float]:
@@ -71,7 +84,7 @@ def _pairs(items: list[str], what: str) -> dict[str, float]:
 
 
 def run(args: argparse.Namespace) -> tuple[dict, str]:
-    from flowdivider.errors import ParameterError
+    from flowdivider.errors import ParameterError, SolverError
     from flowdivider.optimize.checks import cap_workers
     from flowdivider.scenarios.scenario import SCENARIO_NAMES
     from flowdivider.simulation import BACKENDS
@@ -103,10 +116,41 @@ def run(args: argparse.Namespace) -> tuple[dict, str]:
         raise ParameterError(f"--params: unknown parameter name(s) {', '.join(unknown)}")
     bounds = parse_bounds(args.bounds, names)
     check_box(names, bounds, base)  # before any work (and before the lock)
+    _check_numbers(args)
     workers = args.workers if args.scheduler else cap_workers(args.workers)
-    with _locked(args.out):  # the run, its result and its plots
-        res = _run(args, names, bounds, base, workers)
-    d = res.to_dict()
+    if args.progress:
+        print(f"optimize: {budget_line(args.algorithm, args.budget, args.pareto or 0)}",
+              file=sys.stderr, flush=True)
+    try:
+        with _locked(args.out):  # the run, its result and its plots
+            res = _run(args, names, bounds, base, workers)
+    except (ParameterError, SolverError) as e:  # the library's words -> the flags
+        e.args = (flag_names(str(e)),)
+        raise
+    return res.to_dict(), _text(args, res, names)
+
+
+#: display names of the algorithms
+ALGORITHM_LABELS = {"complex": "Complex-RF", "ga": "GA"}
+
+
+def budget_line(algorithm: str, budget: int, pareto: int = 0) -> str:
+    """The evaluations a run will make, stated before it starts: ``budget`` is per
+    algorithm, so ``both`` makes twice as many (and ``--pareto N`` N more)."""
+    if algorithm == "both":
+        text = (f"both algorithms (Complex-RF and GA), {budget} evaluations each: "
+                f"{2 * budget} in total")
+    else:
+        text = f"{ALGORITHM_LABELS.get(algorithm, algorithm)}, {budget} evaluations"
+    if pareto:
+        total = (2 if algorithm == "both" else 1) * budget + pareto
+        text += f", plus {pareto} for the NSGA-II Pareto front: {total} in total"
+    return text
+
+
+def _text(args: argparse.Namespace, res, names: tuple[str, ...]) -> str:
+    """The human-readable result: parameters, max |lambda|, objectives with units, and
+    which algorithm won."""
     lines = [f"goal-attainment optimisation ({args.algorithm}, {res.evaluations} evaluations, "
              f"oil {res.config['temperature']:g} degC)",
              f"{'parameter':10s} {'start':>12s} {'best':>12s}"]
@@ -114,9 +158,120 @@ def run(args: argparse.Namespace) -> tuple[dict, str]:
         lines.append(f"{n:10s} {res.start[n]:12.5g} {res.best[n]:12.5g}")
     lines.append(f"max |lambda|: start {res.start_max_abs_lambda:.4g} -> best "
                  f"{res.max_abs_lambda:.4g}")
-    for k, v in res.objectives.items():
-        lines.append(f"  {k:20s} {v:.4g}")
-    return d, "\n".join(lines)
+    lines.append("objectives of the best design:")
+    lines += ["  " + line for line in objective_lines(res.objectives)]
+    lines.append(winner_line(res.runs))
+    return "\n".join(lines)
+
+
+def objective_lines(objectives: dict[str, float]) -> list[str]:
+    """One line per objective with its unit (SI, and engineering units beside)."""
+    from flowdivider.units import MPA
+
+    def num(v, scale: float = 1.0) -> str:
+        return format(v / scale, ".4g") if v is not None and math.isfinite(v) else "n/a"
+
+    o, lines = objectives, []
+    if "steady_state_error" in o:
+        lines.append(f"%E_ss (Eq. 8)          {num(o['steady_state_error'])} %")
+    if "dynamic_error" in o:
+        v = o["dynamic_error"]
+        lines.append(f"|E_CUDY| (Eq. 12)      {num(v)} m^3 ({num(v, 1e-6)} mL)")
+    if "pressure_loss" in o:
+        v = o["pressure_loss"]
+        lines.append(f"pressure loss          {num(v)} Pa ({num(v, MPA)} MPa)")
+    if "stability" in o:
+        lines.append(f"least damping ratio    {num(o['stability'])} [-]")
+    return lines
+
+
+def winner_line(runs: dict) -> str:
+    """Which algorithm found the best design (the reported one), and by how much."""
+    if not runs:
+        return "no algorithm ran"
+    if len(runs) == 1:
+        (name, r), = runs.items()
+        return (f"algorithm: {ALGORITHM_LABELS.get(name, name)} (max |lambda| {r.fun:.4g} "
+                f"after {r.evaluations} evaluations)")
+    ranked = sorted(runs.items(), key=lambda kv: kv[1].fun)  # stable: "complex" on a tie
+    (w, rw), others = ranked[0], ranked[1:]
+    rest = "; ".join(f"{ALGORITHM_LABELS.get(k, k)} {r.fun:.4g} after {r.evaluations}"
+                     for k, r in others)
+    if all(r.fun == rw.fun for _, r in others):
+        return (f"winner: a tie at max |lambda| {rw.fun:.4g} ({rest}); "
+                f"{ALGORITHM_LABELS.get(w, w)}'s design is reported")
+    return (f"winner: {ALGORITHM_LABELS.get(w, w)} (max |lambda| {rw.fun:.4g} after "
+            f"{rw.evaluations} evaluations; {rest})")
+
+
+def _check_numbers(args: argparse.Namespace) -> None:
+    """Refuse, before any work and in the flags' words, what the library would refuse
+    later by its Python names: ``--seed`` below 0, a ``--goal`` or ``--weight`` on an
+    unknown objective or not > 0, a ``--temperature`` outside the oil's range."""
+    from flowdivider.analysis.linearization import check_temperature
+    from flowdivider.errors import ParameterError
+    from flowdivider.studies.objectives import GOAL_NAMES
+
+    if args.seed < 0:
+        raise ParameterError(f"--seed {args.seed} must be a whole number >= 0")
+    for what in ("goal", "weight"):
+        for k, v in _pairs(getattr(args, what), what).items():
+            if k not in GOAL_NAMES:
+                raise ParameterError(f"--{what} {k}={v:g}: unknown objective {k!r}; "
+                                     f"known: {', '.join(GOAL_NAMES)}")
+            if not (math.isfinite(v) and v > 0):
+                raise ParameterError(f"--{what} {k}={v:g} must be a finite number > 0")
+    try:
+        check_temperature(args.temperature)
+    except ParameterError as e:
+        raise ParameterError(f"--temperature: {e}") from None
+
+
+#: the library's Python argument names in messages -> the flags that set them
+_FLAG_WORDS = (
+    (re.compile(r"\bresume ?= ?True\b"), "--resume"),
+    (re.compile(r"\brequire_steady ?= ?False\b"), "--allow-unsteady"),
+    (re.compile(r"(^|[\s(;])(out|scheduler|seed|budget|workers) = "), r"\1--\2 "),
+    (re.compile(r"\bscheduler timeout = "), "--scheduler-timeout "),
+)
+
+
+def flag_names(message: str) -> str:
+    """``message`` with the library's argument names replaced by the command line's
+    flags (``out = 'x'`` -> ``--out 'x'``, ``resume=True`` -> ``--resume``)."""
+    for pattern, repl in _FLAG_WORDS:
+        message = pattern.sub(repl, message)
+    return message.replace("--resume (--resume)", "--resume")
+
+
+def interrupt_message(argv: list[str], args: argparse.Namespace | None = None) -> str:
+    """The one line a Ctrl-C ends with: the exact command that resumes the run (the
+    same arguments plus ``--resume``), or, without ``--out``, that nothing was kept."""
+    out = getattr(args, "out", None)
+    if not out:
+        return ("interrupted; nothing was logged (no --out DIR), so the run cannot be "
+                "resumed: run again with --out DIR to keep every evaluation")
+    again = list(argv) if "--resume" in argv else [*argv, "--resume"]
+    return (f"interrupted; every finished evaluation is logged in {out}; resume with: "
+            f"flowdivider {shlex.join(again)}")
+
+
+def _progress():
+    """A progress line for the run (imported lazily, as every command's work)."""
+    from flowdivider.optimize.progress import Progress
+
+    class QuietOnInterrupt(Progress):
+        """The optimisers' progress line, without its final "done" line when a Ctrl-C
+        is unwinding the run (:func:`interrupt_message` ends it instead); after a
+        completed run it starts counting afresh (the Pareto front's own run)."""
+
+        def close(self) -> None:
+            if isinstance(sys.exc_info()[1], KeyboardInterrupt):
+                return
+            super().close()
+            Progress.__init__(self, interval=self.interval, stream=self.stream)
+
+    return QuietOnInterrupt()
 
 
 def _locked(out: str | None):
@@ -137,7 +292,8 @@ def _run(args: argparse.Namespace, names: tuple[str, ...], bounds: dict, base,
                          form=args.form, base=base, scenario=args.scenario,
                          backend=args.backend, budget=args.budget, seed=args.seed,
                          workers=workers, scheduler=args.scheduler, out=args.out,
-                         resume=args.resume, progress=args.progress,
+                         resume=args.resume,
+                         progress=_progress() if args.progress else False,
                          pareto_budget=args.pareto or 0, temperature=args.temperature,
                          scheduler_timeout=args.scheduler_timeout)
     if args.out:

@@ -288,7 +288,7 @@ class RunLog:
         if exists and resume is False:
             raise ParameterError(
                 f"out = {str(self.out)!r} already holds a run ({CONFIG_NAME} or {LOG_NAME}); "
-                "pass resume=True (--resume) to continue it, or choose another directory"
+                "pass resume=True to continue it, or choose another directory"
             )
         if exists and resume == "auto" and self._differences(cfg_path):
             self._discard(cfg_path)

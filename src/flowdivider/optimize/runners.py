@@ -350,9 +350,14 @@ def _watch_parent(pid: int, interval: float = 0.5) -> None:
     """Worker initializer: exit when the process that made the pool is gone.
 
     A pool worker blocks forever on its task queue when its parent is killed
-    (SIGKILL, or SIGTERM without cleanup); this daemon thread ends it instead.
+    (SIGKILL, or SIGTERM without cleanup); this daemon thread ends it instead.  Ctrl-C
+    is the parent's to handle (it logs what finished and says how to resume): workers
+    ignore SIGINT, so the terminal shows no worker tracebacks.
     """
+    import signal
     import threading
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
 
     def watch() -> None:
         while True:

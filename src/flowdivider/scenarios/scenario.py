@@ -434,12 +434,56 @@ def standard_test(**options: Any) -> Scenario:
     until steady, :mod:`flowdivider.simulation.steadiness`).
     """
     base = Scenario(
-        name="standard",
-        description="paper Sec. 4 standard test: phi = phi0/2, Qs = 1e-3 m^3/s, both loads "
-                    "10 MPa, branch-1 load orifice reduced at 0.4 s so PL1 -> 15 MPa",
+        name="standard", description="",
         t_end=2.0, dt_out=1e-3, step_time=0.4, phi_frac=0.5, Qs=1e-3, load="orifice",
         PL1_after=15.0e6)
-    return base.with_options(**options) if options else base
+    return _described(base, options, _standard_description)
+
+
+def _flow_text(Qs: float | None) -> str:
+    """``Qs = 0.001 m^3/s (60 L/min)``, or the design's nominal flow when None."""
+    from flowdivider.units import LPM
+
+    if Qs is None:
+        return "Qs = the design's Qs_nom"
+    return f"Qs = {Qs:g} m^3/s ({Qs / LPM:.4g} L/min)"
+
+
+def _standard_description(sc: Scenario) -> str:
+    """The standard test's one-line description, from the values it runs with."""
+    step = ("" if sc.PL1_after is None else
+            f", branch-1 load orifice reduced at {sc.step_time:g} s so PL1 -> "
+            f"{sc.PL1_after / 1e6:g} MPa")
+    return (f"paper Sec. 4 standard test: phi_frac = phi/phi0 = {sc.phi_frac:g}, "
+            f"{_flow_text(sc.Qs)}, oil {sc.temperature:g} degC, both loads at the design's "
+            f"PL_nom (10 MPa in Table 3){step}")
+
+
+def _rig_description(sc: Scenario) -> str:
+    """The rig test's one-line description, from the values it runs with."""
+    fixed = ("the design's PoPt dPt" if sc.dP_fixed is None else
+             f"{sc.dP_fixed:g} Pa ({sc.dP_fixed / 1e3:.4g} kPa)")
+    return (f"paper Sec. 5 test rig: phi_frac = phi/phi0 = {sc.phi_frac:g}, "
+            f"{_flow_text(sc.Qs)}, oil {sc.temperature:g} degC, dP_fixed = {fixed}, "
+            f"branch-1 counterbalance load bypassed at {sc.step_time:g} s (dP_L = "
+            f"{sc.dP_L:g} Pa, {sc.dP_L / 1e3:.4g} kPa)")
+
+
+def _ratio_description(sc: Scenario) -> str:
+    """The ratio step's one-line description, from the values it runs with."""
+    return (f"spool rotated from phi_frac {sc.phi_frac:g} to {sc.phi_frac_after:g} at "
+            f"{sc.step_time:g} s (paper Fig. 13), {_flow_text(sc.Qs)}, oil "
+            f"{sc.temperature:g} degC, fixed load orifices")
+
+
+def _described(base: Scenario, options: dict[str, Any],
+               describe: Callable[[Scenario], str]) -> Scenario:
+    """``base`` with ``options``, described by ``describe`` from the values it runs with
+    (so a header shows the overrides), unless ``options`` gives its own description."""
+    sc = base.with_options(**options) if options else base
+    if options.get("description"):
+        return sc
+    return replace(sc, description=describe(sc))
 
 
 #: assumed hardware of the paper's test rig (Sec. 5): external plumbing and drilled
@@ -493,12 +537,11 @@ def rig_test(dP_fixed: float = 427e3, dP_L: float = 1640e3, *, Qs: float = 4.99e
                       DeprecationWarning, stacklevel=2)
     base = Scenario(
         name="rig",
-        description=f"paper Sec. 5 test rig: Qs = {Qs:g} m^3/s, dP_fixed = {dP_fixed:g} Pa, "
-                    f"branch-1 counterbalance load bypassed at 0.5 s (dP_L = {dP_L:g} Pa)",
+        description="",
         t_end=3.0, dt_out=2e-3, step_time=0.5, phi_frac=phi_frac, Qs=Qs, load="setting",
         PL1_after=None, P_L0=P_L0, dP_L=dP_L, dP_fixed=dP_fixed, tau_load=tau_load,
         volume_factor=volume_factor, pilot_fraction=pilot_fraction)
-    return base.with_options(**options) if options else base
+    return _described(base, options, _rig_description)
 
 
 def ratio_step(phi_frac_after: float = 0.35, *, phi_frac: float = 0.5,
@@ -512,12 +555,11 @@ def ratio_step(phi_frac_after: float = 0.35, *, phi_frac: float = 0.5,
     """
     base = Scenario(
         name="ratio-step",
-        description=f"spool rotated from phi_frac {phi_frac:g} to {phi_frac_after:g} at 0.3 s "
-                    f"(paper Fig. 13), Qs = 1e-3 m^3/s, fixed load orifices",
+        description="",
         t_end=0.8, dt_out=1e-3, step_time=0.3, phi_frac=phi_frac,
         phi_frac_after=phi_frac_after, Qs=1e-3, load="orifice", PL1_after=None,
         rotate_time=rotate_time)
-    return base.with_options(**options) if options else base
+    return _described(base, options, _ratio_description)
 
 
 def stepper_rotation(phi_frac: float, phi_frac_after: float, step_frac: float,

@@ -14,18 +14,27 @@ qualified name plus a per-process counter, so two closures of one factory cached
 different processes can get the same symbol, and a process that loads both links one
 kernel to the other's code.  :func:`tagged` renames each function with a :func:`tag`
 that depends on what the factory specialises it to.
+
+A first run compiles the core (tens of seconds) before it prints anything:
+:func:`install_compile_notice` (installed on import) prints :data:`COMPILE_NOTICE` on
+stderr once per process, when numba starts compiling the first disk-cached flowdivider
+kernel, i.e. only on a cold cache (numba fires its ``numba:compile`` event after a
+cache miss, never for a kernel loaded from the cache).
 """
 
 from __future__ import annotations
 
 import hashlib
+import sys
+import threading
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
+from numba.core import event as _numba_event
 from numba.extending import register_jitable
 
-__all__ = ["combine_keys", "core_sources", "model_sources", "source_key", "stamp", "tag",
-           "tagged", "valve_sources"]
+__all__ = ["COMPILE_NOTICE", "combine_keys", "core_sources", "install_compile_notice",
+           "model_sources", "source_key", "stamp", "tag", "tagged", "valve_sources"]
 
 _PKG = Path(__file__).resolve().parent.parent
 
@@ -97,3 +106,53 @@ def stamp(key):
     """No-op that returns ``key``.  Calling it from a kernel makes ``key`` a closure
     variable of that kernel, which numba hashes into the cache key."""
     return key
+
+
+#: the line on stderr while the compiled core builds (a cold numba cache)
+COMPILE_NOTICE = ("flowdivider: compiling the simulation core (once, about 15 s; later runs "
+                  "load it from the cache) ...")
+
+
+class _CompileNotice(_numba_event.Listener):
+    """Prints :data:`COMPILE_NOTICE` once per process, when numba starts compiling a
+    disk-cached function of flowdivider (numba fires ``numba:compile`` only after a
+    cache miss)."""
+
+    def __init__(self) -> None:
+        self.printed = False
+        self._lock = threading.Lock()
+
+    def on_start(self, event) -> None:
+        if self.printed:
+            return
+        disp = (event.data or {}).get("dispatcher")
+        module = getattr(getattr(disp, "py_func", None), "__module__", "") or ""
+        cached = type(getattr(disp, "_cache", None)).__name__ not in ("NullCache", "NoneType")
+        if not (module.startswith("flowdivider.") and cached):
+            return
+        with self._lock:
+            if self.printed:
+                return
+            self.printed = True
+        try:
+            print(COMPILE_NOTICE, file=sys.stderr, flush=True)
+        except (OSError, ValueError):  # a closed stderr: the notice is only a courtesy
+            pass
+
+    def on_end(self, event) -> None:
+        pass
+
+
+_NOTICE: _CompileNotice | None = None
+
+
+def install_compile_notice() -> _CompileNotice:
+    """Register the once-per-process compile notice (idempotent); the listener."""
+    global _NOTICE
+    if _NOTICE is None:
+        _NOTICE = _CompileNotice()
+        _numba_event.register("numba:compile", _NOTICE)
+    return _NOTICE
+
+
+install_compile_notice()

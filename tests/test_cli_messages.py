@@ -1,0 +1,111 @@
+"""Issue 13, point 6 (command line): headers that reflect overrides, and a line on
+stderr while the compiled core builds the first time."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from types import SimpleNamespace
+
+import pytest
+
+from flowdivider.cli.main import main
+from flowdivider.scenarios.scenario import get_scenario
+
+
+# ---------------------------------------------------------------- headers and overrides
+@pytest.mark.parametrize("name", ["standard", "rig", "ratio-step"])
+def test_description_shows_the_values_run(name):
+    """Each named scenario's description is built from the values it runs with: the
+    spool angle, the source flow (SI and L/min: 6e-4 m^3/s = 36 L/min exactly) and the
+    oil temperature."""
+    default = get_scenario(name).description
+    sc = get_scenario(name, phi_frac=0.4, Qs=6e-4, temperature=55.0)
+    assert sc.description != default
+    assert "0.4" in sc.description
+    assert "Qs = 0.0006 m^3/s (36 L/min)" in sc.description
+    assert "oil 55 degC" in sc.description
+    assert "oil 40 degC" in default
+
+
+def test_standard_description_defaults_match_the_paper():
+    """Paper Sec. 4: phi = phi0/2, Qs = 1e-3 m^3/s (60 L/min), PL1 stepped to 15 MPa at
+    0.4 s; an explicit description is kept."""
+    d = get_scenario("standard").description
+    for needle in ("phi_frac = phi/phi0 = 0.5", "Qs = 0.001 m^3/s (60 L/min)", "0.4 s",
+                   "15 MPa"):
+        assert needle in d, needle
+    assert get_scenario("standard", description="mine").description == "mine"
+
+
+def test_rig_description_shows_its_pressures():
+    d = get_scenario("rig", dP_fixed=154e3).description
+    assert "dP_fixed = 154000 Pa (154 kPa)" in d and "1640 kPa" in d
+
+
+def test_simulate_header_reflects_overrides(capsys):
+    """``simulate --phi-frac 0.45 --qs 8e-4 --temperature 50``: the header line names
+    those values, not the default scenario's (8e-4 m^3/s = 48 L/min)."""
+    assert main(["simulate", "--phi-frac", "0.45", "--qs", "8e-4", "--temperature", "50",
+                 "--t-end", "0.8"]) == 0
+    header = capsys.readouterr().out.splitlines()[0]
+    assert header.startswith("scenario standard (fast backend): paper Sec. 4")
+    for needle in ("phi_frac = phi/phi0 = 0.45", "Qs = 0.0008 m^3/s (48 L/min)",
+                   "oil 50 degC"):
+        assert needle in header, needle
+    assert "phi0/2" not in header and "1e-3" not in header
+
+
+# ---------------------------------------------------------------- the compile notice
+def _event(module: str, cached: bool = True):
+    class NullCache:  # numba's class name for a dispatcher without a disk cache
+        pass
+
+    class FunctionCache:
+        pass
+
+    disp = SimpleNamespace(py_func=SimpleNamespace(__module__=module),
+                           _cache=FunctionCache() if cached else NullCache())
+    return SimpleNamespace(data={"dispatcher": disp})
+
+
+def test_compile_notice_once_for_flowdivider_cached_kernels(capsys):
+    """Printed once per process, on the first compile of a disk-cached flowdivider
+    function; not for other packages' functions nor for uncached ones."""
+    from flowdivider.simulation._jit import COMPILE_NOTICE, _CompileNotice
+
+    n = _CompileNotice()
+    n.on_start(_event("scipy.something"))
+    n.on_start(_event("flowdivider.simulation.rodas4", cached=False))
+    assert capsys.readouterr().err == ""
+    n.on_start(_event("flowdivider.simulation.rodas4"))
+    n.on_start(_event("flowdivider.simulation._newton"))
+    assert capsys.readouterr().err == COMPILE_NOTICE + "\n"
+    assert "compiling the simulation core" in COMPILE_NOTICE
+
+
+def test_compile_notice_is_installed_once():
+    from numba.core import event
+
+    from flowdivider.simulation import _jit
+
+    assert _jit.install_compile_notice() is _jit.install_compile_notice()
+    assert _jit.install_compile_notice() in event._registered["numba:compile"]
+
+
+@pytest.mark.slow
+def test_compile_notice_only_on_a_cold_cache(tmp_path):
+    """A fresh numba cache directory: the first process that compiles the model's
+    right-hand side prints the notice (before the compile), a second one loads the
+    kernel from the cache and prints nothing."""
+    code = ("import numpy as np; from flowdivider.model import N_INPUTS, N_PARAMS, N_STATES; "
+            "from flowdivider.simulation.fast import rhs_compiled; "
+            "rhs_compiled(np.ones(N_STATES), np.ones(N_PARAMS), np.ones(N_INPUTS))")
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
+    first = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                           text=True, timeout=600)
+    second = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                            text=True, timeout=600)
+    assert "compiling the simulation core" in first.stderr
+    assert "compiling the simulation core" not in second.stderr
