@@ -33,6 +33,7 @@ import math
 import multiprocessing
 import os
 import time
+from abc import ABC, abstractmethod
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any, Protocol, runtime_checkable
 
@@ -83,13 +84,14 @@ class Runner(Protocol):
         ...
 
 
-class _Base:
+class _Base(ABC):
     """``map`` from ``imap`` and the context manager, shared by the runners."""
 
     workers: int = 1
 
+    @abstractmethod
     def imap(self, func: Callable[[Any], Any], items: Iterable[Any]) -> Iterator[tuple[int, Any]]:
-        raise NotImplementedError
+        """The subclass's own."""
 
     def map(self, func: Callable[[Any], Any], items: Iterable[Any]) -> list:
         items = list(items)
@@ -98,8 +100,8 @@ class _Base:
             out[i] = value
         return out
 
-    def close(self) -> None:
-        pass
+    def close(self) -> None:  # noqa: B027 - a runner with nothing to release keeps this
+        """Release the runner's workers (none for the serial runner)."""
 
     def __enter__(self):
         return self

@@ -37,6 +37,7 @@ from __future__ import annotations
 
 import math
 import warnings
+from abc import ABC, abstractmethod
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any, ClassVar
@@ -123,7 +124,7 @@ def _checked_bounds(p: str, b: Any, x0: Mapping[str, float]) -> tuple[float, flo
     return lo, hi
 
 
-class Method:
+class Method(ABC):
     """A sensitivity method: one ``sample`` / ``analyse`` pair and its description.
 
     Subclasses set :attr:`name`, :attr:`measure` (what ``S`` is, for tables) and
@@ -148,14 +149,15 @@ class Method:
             raise ParameterError(f"n = {n!r} must be a whole number")
         return int(n)
 
+    @abstractmethod
     def title(self, n: int | None) -> str:
         """The method in a few words, for the heading of a table."""
-        raise NotImplementedError
 
+    @abstractmethod
     def sample(self, problem: Problem, n: int | None, seed: int) -> np.ndarray:
         """Rows of parameter values to evaluate, shape ``(rows, D)`` [SI]."""
-        raise NotImplementedError
 
+    @abstractmethod
     def analyse(self, problem: Problem, X: np.ndarray, Y: np.ndarray, y0: np.ndarray,
                 seed: int) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """Elasticity-scale sensitivities ``S`` (objectives x parameters) and the raw
@@ -167,7 +169,6 @@ class Method:
         SolverError
             Too few complete samples to estimate anything.
         """
-        raise NotImplementedError
 
 
 class OneAtATime(Method):
