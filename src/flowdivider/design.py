@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 from flowdivider.errors import InputFileError, ParameterError
+from flowdivider.units import METADATA_DIMENSIONS, has_unit, parse_quantity
 from flowdivider.validate import FLOW_HINTS, PRESSURE_HINTS, in_range, plausible, real
 
 
@@ -231,13 +232,17 @@ class ValveDesign:
         return dataclasses.replace(self, **clean)
 
     def with_overrides(self, assignments: list[str] | None) -> ValveDesign:
-        """Apply ``NAME=VALUE`` strings (the command line's ``--set``)."""
+        """Apply ``NAME=VALUE`` strings (the command line's ``--set``); VALUE is SI or
+        carries a unit of the parameter's dimension (``r=13.3mm``, ``dPt=79bar``)."""
         values: dict[str, Any] = {}
+        known = self.names()
         for a in assignments or []:
             if "=" not in a:
                 raise ParameterError(f"--set {a!r} must have the form NAME=VALUE")
-            k, v = a.split("=", 1)
-            values[k.strip()] = v.strip()
+            k, v = (s.strip() for s in a.split("=", 1))
+            # a known name's value may carry a unit: converted here, so that a message
+            # names the option (unknown names are refused by with_values)
+            values[k] = _number(k, v, f"--set {k}") if k in known and has_unit(v) else v
         return self.with_values(**values)
 
     def to_dict(self) -> dict[str, float]:
@@ -252,7 +257,9 @@ class ValveDesign:
         The file is read strictly (:func:`_toml_values`): UTF-8 text of at most
         :data:`TOML_MAX_BYTES`, no table but ``[design]``, no unknown key (the nearest
         known name is suggested), no key both at the top level and under ``[design]``,
-        numbers only (a string, boolean, list or date is refused naming the key).
+        values that are numbers (SI) or strings with a unit of the parameter's
+        dimension (``r = "13.3 mm"``; a string without a unit, a boolean, list or date
+        is refused naming the key).
 
         Raises
         ------
@@ -345,7 +352,8 @@ _TEMPLATE_HEAD = (
     "# Ranges: ( ) exclude the bound, [ ] include it.  Across parameters the design",
     "# also needs F_s >= F_c, h_g < b, delta <= 0.01 r, d_shaft < 2 r,",
     "# V_b0 > pi r^2 x_stop, shaft_ends in {0, 1, 2} and Fo_mode in {0, 1}.",
-    "# Only the table [design] is allowed; values must be numbers.",
+    "# Only the table [design] is allowed; values are numbers (SI) or strings with",
+    "# a unit of the parameter's dimension, such as r = \"13.3 mm\" or dPt = \"79 bar\".",
 )
 
 
@@ -412,9 +420,15 @@ def _toml_values(where: str, text: str) -> dict[str, float]:
         if k not in known:
             raise InputFileError(f"{where}: unknown design parameter {k!r}"
                                  f"{_did_you_mean(k, known)}")
-        if isinstance(v, bool) or not isinstance(v, int | float):
+        if isinstance(v, str) and has_unit(v):
+            try:
+                values[k] = _number(k, v)
+            except ParameterError as e:
+                raise InputFileError(f"{where}: {e}") from None
+        elif isinstance(v, bool) or not isinstance(v, int | float):
             raise InputFileError(f"{where}: {k} = {v!r} is not a number (a TOML "
-                                 f"{_toml_type(v)}; write the number in SI units)")
+                                 f"{_toml_type(v)}; write a number in SI units or a "
+                                 "string with a unit, such as \"13.3 mm\")")
     return values
 
 
@@ -428,13 +442,24 @@ def _toml_type(v: Any) -> str:
     return "date/time" if hasattr(v, "isoformat") else type(v).__name__
 
 
-def _number(name: str, v: Any) -> float:
+def _dimension(name: str) -> str:
+    """The dimension (a key of ``units.DIMENSIONS``) of a field, from its metadata unit."""
+    return METADATA_DIMENSIONS[ValveDesign.field_info()[name]["unit"]]
+
+
+def _number(name: str, v: Any, label: str | None = None) -> float:
+    """A field's value as a float (SI): a number, or a string with an optional unit of
+    the field's dimension (``"13.3mm"``, ``"79bar"``), converted by
+    :func:`flowdivider.units.parse_quantity`; ``label`` names the input in messages
+    (default: the field's name)."""
     if isinstance(v, bool):
-        raise ParameterError(f"{name} = {v!r} is not a number")
+        raise ParameterError(f"{label or name} = {v!r} is not a number")
+    if isinstance(v, str):
+        return parse_quantity(v, _dimension(name), label or name)
     try:
         return float(v)
     except (TypeError, ValueError):
-        raise ParameterError(f"{name} = {v!r} is not a number") from None
+        raise ParameterError(f"{label or name} = {v!r} is not a number") from None
 
 
 #: the five parameters the paper optimised (Tables 2-3), in the paper's order

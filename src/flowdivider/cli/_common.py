@@ -53,6 +53,32 @@ def positive_float(text: str) -> float:
     return v
 
 
+def quantity(dimension: str, *, positive: bool = False):
+    """argparse ``type=`` factory: a finite number with an optional unit of ``dimension``
+    (a key of :data:`flowdivider.units.DIMENSIONS`), returned in SI (temperatures in
+    degC); a bare number is SI (degC).  ``positive=True`` also requires > 0.
+
+    Example: ``p.add_argument("--qs", type=quantity("flow", positive=True))`` takes
+    ``1e-3``, ``60L/min`` or ``"1e-3 m^3/s"``; ``--qs 13mm`` is refused naming the
+    expected dimension (argparse names the option).
+    """
+    from flowdivider.units import parse_quantity
+
+    def parse(text: str) -> float:
+        try:
+            v = parse_quantity(text, dimension, "value")
+        except ParameterError as e:
+            raise argparse.ArgumentTypeError(str(e).removeprefix("value = ")) from None
+        if not math.isfinite(v):
+            raise argparse.ArgumentTypeError(f"{text!r} must be a finite number")
+        if positive and v <= 0:
+            raise argparse.ArgumentTypeError(f"{text!r} must be > 0")
+        return v
+
+    parse.__name__ = dimension  # argparse's fallback message names the type
+    return parse
+
+
 def positive_int(text: str) -> int:
     try:
         v = int(text)
@@ -74,7 +100,8 @@ def fraction_closed(text: str) -> float:
 def add_design_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--design", metavar="FILE", help="design TOML file (default: paper Table 3)")
     p.add_argument("--set", metavar="NAME=VALUE", action="append", default=[],
-                   help="override a design parameter (SI units); repeatable")
+                   help="override a design parameter: SI, or with a unit of its "
+                        "dimension (r=13.3mm, dPt=79bar); repeatable")
 
 
 def load_design(args: argparse.Namespace):

@@ -15,13 +15,21 @@ from flowdivider.cli._common import (
     fraction_closed,
     positive_float,
     positive_int,
+    quantity,
     table,
 )
 from flowdivider.errors import ParameterError
+from flowdivider.units import has_unit
 
 _CLI_NAMES = {"step_time": "--step-time", "t_cum": "--t-cum", "band": "--band",
               "ss_window": "--ss-window", "qs": "--qs", "phi_frac": "--phi-frac",
               "flow_ratio": "--flow-ratio", "cda_ratio": "--cda-ratio"}
+
+
+def _qs_type(text: str) -> tuple[float, bool]:
+    """argparse ``type=`` of ``--qs``: (value, True) in m^3/s when it carries a unit,
+    else (number, False), a number in the file's ``--unit``."""
+    return quantity("flow", positive=True)(text), has_unit(text)
 
 
 def register(sub, parents) -> None:
@@ -32,10 +40,10 @@ def register(sub, parents) -> None:
                     "for several files, their repeatability (Figs. 11-12).  CSV: header "
                     "row with columns t [s], QL1, QL2 and optional Qs (else QL1 + QL2).")
     p.add_argument("files", nargs="+", metavar="FILE.csv", help="recorded response(s)")
-    p.add_argument("--step-time", type=finite_float, action="append", required=True,
+    p.add_argument("--step-time", type=quantity("time"), action="append", required=True,
                    metavar="T", help="time of the load step [s]; once for all files or "
                                      "once per file, in file order")
-    p.add_argument("--t-cum", type=positive_float, default=0.2, metavar="S",
+    p.add_argument("--t-cum", type=quantity("time", positive=True), default=0.2, metavar="S",
                    help="test time t_cum of Eqs. 10-13 [s] (default 0.2)")
     g = p.add_mutually_exclusive_group()
     g.add_argument("--phi-frac", type=fraction_closed, default=0.5, metavar="F",
@@ -44,9 +52,9 @@ def register(sub, parents) -> None:
                    help="desired Q_L1/Q_L2 instead of --phi-frac")
     p.add_argument("--cda-ratio", type=positive_float, default=1.0, metavar="K",
                    help="Cd1 A_o1/(Cd2 A_o2) in Eq. 6 (default 1)")
-    p.add_argument("--qs", type=positive_float, metavar="Q",
-                   help="constant source flow, in --unit (default: the file's Qs column, "
-                        "else QL1 + QL2)")
+    p.add_argument("--qs", type=_qs_type, metavar="Q",
+                   help="constant source flow: a bare number in --unit, or with its own "
+                        "unit (60L/min) (default: the file's Qs column, else QL1 + QL2)")
     p.add_argument("--unit", default="m3/s", metavar="U",
                    help="flow unit of the file and of --qs: m3/s, L/min, L/s, cm3/s, gpm "
                         "(default m3/s)")
@@ -132,7 +140,8 @@ def run(args: argparse.Namespace):
                   cda_ratio=args.cda_ratio, band=args.band, ss_window=args.ss_window,
                   require_steady=not args.allow_unsteady)
     if args.qs is not None:
-        kwargs["qs"] = args.qs * factor
+        qs, si = args.qs
+        kwargs["qs"] = qs if si else qs * factor
     recs = [read_response_csv(f, unit=args.unit) for f in files]
     mets, steadiness = [], []
     for rec, st in zip(recs, steps, strict=True):

@@ -17,7 +17,13 @@ import shlex
 import sys
 from pathlib import Path
 
-from flowdivider.cli._common import add_design_args, finite_float, load_design, positive_int
+from flowdivider.cli._common import (
+    add_design_args,
+    finite_float,
+    load_design,
+    positive_int,
+    quantity,
+)
 
 
 def register(sub: argparse._SubParsersAction, parents: list) -> None:
@@ -55,7 +61,7 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
     p.add_argument("--form", default="absolute", metavar="FORM",
                    help="absolute (paper: max |lambda|) or signed (fgoalattain)")
     p.add_argument("--scenario", default="standard", metavar="NAME")
-    p.add_argument("--temperature", type=finite_float, default=40.0, metavar="C",
+    p.add_argument("--temperature", type=quantity("temperature"), default=40.0, metavar="C",
                    help="oil temperature of every run [degC], in [-30, 120] (default 40; "
                         "the designs stay sized at 40 degC; part of the run's "
                         "configuration, so --resume at another temperature is refused)")

@@ -18,7 +18,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from flowdivider.cli._common import finite_float, table
+from flowdivider.cli._common import finite_float, quantity, table
 from flowdivider.steady import desired_flows, ideal_flow_ratio, ideal_phi_frac
 from flowdivider.units import LPM
 from flowdivider.validate import in_range, positive
@@ -45,7 +45,7 @@ def register(sub: argparse._SubParsersAction, parents: list[argparse.ArgumentPar
                    help="the ratio at phi/phi0 = 0.05 ... 0.95 (the default)")
     p.add_argument("--cda-ratio", metavar="K", type=finite_float, default=1.0,
                    help="Cd1 A_o1 / (Cd2 A_o2) of the fixed orifices, > 0 (default 1)")
-    p.add_argument("--qs", metavar="Q", type=finite_float, default=DEFAULT_QS,
+    p.add_argument("--qs", metavar="Q", type=quantity("flow"), default=DEFAULT_QS,
                    help="source flow [m^3/s], > 0 (default 1e-3 = 60 L/min)")
     p.set_defaults(func=run)
 

@@ -9,7 +9,7 @@ from flowdivider.cli._common import (
     add_design_args,
     finite_float,
     load_design,
-    positive_float,
+    quantity,
     write_json,
 )
 
@@ -26,17 +26,19 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
                    help="spool angle phi/phi0 before the disturbance, in (0, 1)")
     p.add_argument("--phi-frac-after", type=finite_float, metavar="F",
                    help="ratio-step: spool angle after the rotation, in (0, 1)")
-    p.add_argument("--qs", type=positive_float, metavar="Q", help="source flow [m^3/s]")
-    p.add_argument("--dp-fixed", type=positive_float, metavar="PA",
-                   help="rig: pressure drop across the fixed orifices [Pa]")
-    p.add_argument("--dp-l", type=positive_float, metavar="PA",
-                   help="rig: load pressure difference after branch 1 is bypassed [Pa]")
-    p.add_argument("--temperature", type=finite_float, metavar="C",
-                   help="oil temperature of the run [degC] (default 40, the rated "
+    p.add_argument("--qs", type=quantity("flow", positive=True), metavar="Q",
+                   help="source flow [m^3/s, or with a unit: 60L/min]")
+    p.add_argument("--dp-fixed", type=quantity("pressure", positive=True), metavar="PA",
+                   help="rig: pressure drop across the fixed orifices [Pa, or 5bar, 0.5MPa]")
+    p.add_argument("--dp-l", type=quantity("pressure", positive=True), metavar="PA",
+                   help="rig: load pressure difference after branch 1 is bypassed [Pa, or "
+                        "with a unit]")
+    p.add_argument("--temperature", type=quantity("temperature"), metavar="C",
+                   help="oil temperature of the run [degC, or 313K] (default 40, the rated "
                         "temperature; it scales viscosity, density and bulk modulus and "
                         "never re-sizes the design)")
-    p.add_argument("--t-end", type=positive_float, metavar="S",
-                   help="fixed record length [s]; without it a run ends when steady "
+    p.add_argument("--t-end", type=quantity("time", positive=True), metavar="S",
+                   help="fixed record length [s, or 500ms]; without it a run ends when steady "
                         "(spool at rest, %%E_ss not drifting), at most 16x the scenario's "
                         "record")
     p.add_argument("--ideal", action="store_true",

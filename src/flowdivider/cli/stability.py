@@ -32,6 +32,7 @@ from flowdivider.cli._common import (
     finite_float,
     load_design,
     positive_float,
+    quantity,
     table,
 )
 from flowdivider.errors import ParameterError
@@ -54,9 +55,9 @@ def register(subparsers, parents) -> None:
     add_design_args(p)
     p.add_argument("--phi-frac", type=finite_float, default=0.5, metavar="F",
                    help="spool angle phi/phi0, in (0, 1) (default 0.5)")
-    p.add_argument("--qs", type=positive_float, default=None, metavar="Q",
+    p.add_argument("--qs", type=quantity("flow", positive=True), default=None, metavar="Q",
                    help="source flow [m^3/s] (default: the design's nominal flow)")
-    p.add_argument("--temperature", type=finite_float, default=40.0, metavar="C",
+    p.add_argument("--temperature", type=quantity("temperature"), default=40.0, metavar="C",
                    help="oil temperature of the run [degC], in [-30, 120] (default 40; "
                         "the design stays sized at 40 degC)")
     p.add_argument("--friction", choices=FRICTION_CHOICES, default="sliding",

@@ -24,7 +24,12 @@ from __future__ import annotations
 import argparse
 import sys
 
-from flowdivider.cli._common import add_design_args, finite_float, load_design, positive_float
+from flowdivider.cli._common import (
+    add_design_args,
+    finite_float,
+    load_design,
+    quantity,
+)
 from flowdivider.units import LPM, MPA, UM
 
 
@@ -39,12 +44,13 @@ def register(subparsers, parents) -> None:
     add_design_args(p)
     p.add_argument("--phi-frac", type=finite_float, default=0.5, metavar="F",
                    help="spool angle phi/phi0, in (0, 1) (default 0.5)")
-    p.add_argument("--qs", type=positive_float, default=None, metavar="Q",
-                   help="source flow [m^3/s] (default: the design's Qs_nom)")
-    p.add_argument("--load-pressure", type=positive_float, default=None, metavar="P",
-                   help="pressure both load orifices are sized for [Pa] (default: the "
+    p.add_argument("--qs", type=quantity("flow", positive=True), default=None, metavar="Q",
+                   help="source flow [m^3/s, or 60L/min] (default: the design's Qs_nom)")
+    p.add_argument("--load-pressure", type=quantity("pressure", positive=True), default=None,
+                   metavar="P",
+                   help="pressure both load orifices are sized for [Pa, or 100bar] (default: the "
                         "design's PL_nom)")
-    p.add_argument("--temperature", type=finite_float, default=40.0, metavar="C",
+    p.add_argument("--temperature", type=quantity("temperature"), default=40.0, metavar="C",
                    help="oil temperature [degC], in [-30, 120] (default 40); it never "
                         "re-sizes the design")
     p.set_defaults(func=run)
