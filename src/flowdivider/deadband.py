@@ -133,6 +133,30 @@ class SteadyOperatingPoint:
         return d
 
 
+def loads_at_pressure(p: np.ndarray, qs: float, phi_frac: float, PL: float,
+                      Pc1: float = 0.0, Pc2: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+    """Inputs ``u`` whose load orifices put both loads at ``PL`` [Pa] in the friction-free
+    equilibrium, and that equilibrium ``y``.
+
+    ``A_Li = Q_Li / (Cd sqrt(2 (PL - Pc_i) / rho))`` (Eq. 1 inverted, ``rho`` of ``p``: the
+    run's temperature) on the flows the valve delivers, iterated from Eq. 6's flows (the
+    flows hardly depend on the loads: 1 pass at 50:50, 2-3 elsewhere), as a test engineer
+    sets the loads by their gauges.
+    """
+    flows = desired_flows(qs, phi_frac, float(p[m.P_AO1] / p[m.P_AO2]))
+    cd1 = p[m.P_CD] * math.sqrt(2.0 * (PL - Pc1) / p[m.P_RHO])  # Q / A_L at PL [m/s]
+    cd2 = p[m.P_CD] * math.sqrt(2.0 * (PL - Pc2) / p[m.P_RHO])
+    y = None
+    for _ in range(8):
+        u = np.array([qs, phi_frac, flows[0] / cd1, flows[1] / cd2, Pc1, Pc2])
+        y = static_equilibrium(p, u, guess=y)
+        out = m.outputs(y, p, u)
+        flows = (float(out[m.O_QL1]), float(out[m.O_QL2]))
+        if max(abs(y[m.S_PL1] / PL - 1.0), abs(y[m.S_PL2] / PL - 1.0)) < 1e-8:
+            break
+    return u, y
+
+
 def steady_state(design=None, phi_frac: float = 0.5, qs: float | None = None, *,
                  temperature: float = 40.0, PL: float | None = None, effects=None,
                  A_o1: float | None = None, A_o2: float | None = None) -> SteadyOperatingPoint:
@@ -170,17 +194,7 @@ def steady_state(design=None, phi_frac: float = 0.5, qs: float | None = None, *,
     T = in_range("temperature", temperature, -30.0, 120.0, unit="degC")
     pl = positive("PL", d.PL_nom if PL is None else PL, "Pa")
     p = m.build_params(d, effects, sizing=s, A_o1=A_o1, A_o2=A_o2, temperature=T)
-    cd_v = p[m.P_CD] * math.sqrt(2.0 * pl / p[m.P_RHO])  # Q / A_L at PL [m/s]
-    flows = desired_flows(q, f, float(p[m.P_AO1] / p[m.P_AO2]))
-    y = None
-    for _ in range(8):  # the flows hardly depend on the loads: converges in 2-3 passes
-        u = np.array([q, f, flows[0] / cd_v, flows[1] / cd_v, 0.0, 0.0])
-        y = static_equilibrium(p, u, guess=y)
-        out = m.outputs(y, p, u)
-        pls = (y[m.S_PL1], y[m.S_PL2])
-        flows = (float(out[m.O_QL1]), float(out[m.O_QL2]))
-        if max(abs(v / pl - 1.0) for v in pls) < 1e-9:
-            break
+    u, y = loads_at_pressure(p, q, f, pl)
     st = steady_from_state(p, u, y)
     F = float(p[m.P_FS] + p[m.P_FSEAL]) if p[m.P_ON_FRIC] else 0.0
     edges = sorted((_band_edge(p, u, off, y) for off in (-F, F)),

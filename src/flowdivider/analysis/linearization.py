@@ -280,9 +280,10 @@ def operating_point(
     Qs : float, optional
         Source flow [m^3/s]; default the design's nominal flow.
     A_L1, A_L2 : float, optional
-        Load orifice areas [m^2]; default: sized so that both loads sit at ``PL_nom``
-        at this ratio, flow and temperature (as :func:`flowdivider.deadband.
-        steady_state` and the standard test do).
+        Load orifice areas [m^2]; default (both omitted): sized so that both loads sit
+        at ``PL_nom`` at this ratio, flow and temperature
+        (:func:`flowdivider.deadband.loads_at_pressure`, as the standard test does); one
+        given alone: the other sized for ``PL_nom`` at half the flow.
     effects : Effects, optional
         Which non-ideal effects the model includes (default all).
     Pc1, Pc2 : float
@@ -303,21 +304,25 @@ def operating_point(
     f = in_range("phi_frac", phi_frac, 0.0, 1.0, low_open=True, high_open=True)
     s = size_design(d)
     qs = float(d.Qs_nom if Qs is None else Qs)
-    if A_L1 is None or A_L2 is None:
-        # the load orifices set as the standard test sets them: both loads at PL_nom at
-        # this ratio, flow and oil temperature (flowdivider.deadband.steady_state)
-        from flowdivider.deadband import steady_state
-
-        sized = steady_state(d, f, qs, temperature=temp, effects=eff).A_L
-        A_L1 = sized[0] if A_L1 is None else A_L1
-        A_L2 = sized[1] if A_L2 is None else A_L2
-    a1, a2 = float(A_L1), float(A_L2)
-    for name, val in (("Qs", qs), ("A_L1", a1), ("A_L2", a2)):
-        in_range(name, val, 0.0, float("inf"), low_open=True,
-                 unit="m^3/s" if name == "Qs" else "m^2")
-    u = np.array([qs, f, a1, a2, finite("Pc1", Pc1), finite("Pc2", Pc2)])
     p = m.build_params(d, eff, sizing=s, temperature=temp)
-    y = static_equilibrium(p, u, friction_offset=finite("friction_offset", friction_offset))
+    off = finite("friction_offset", friction_offset)
+    pc1, pc2 = finite("Pc1", Pc1), finite("Pc2", Pc2)
+    in_range("Qs", qs, 0.0, float("inf"), low_open=True, unit="m^3/s")
+    if A_L1 is None and A_L2 is None:
+        # the load orifices set as the standard test sets them: both loads at PL_nom at
+        # this ratio, flow and oil temperature (one static solve at 50:50)
+        from flowdivider.deadband import loads_at_pressure
+
+        u, y = loads_at_pressure(p, qs, f, d.PL_nom, pc1, pc2)
+        if off != 0.0:
+            y = static_equilibrium(p, u, friction_offset=off, guess=y)
+    else:
+        a1 = float(s.A_L if A_L1 is None else A_L1)
+        a2 = float(s.A_L if A_L2 is None else A_L2)
+        for name, val in (("A_L1", a1), ("A_L2", a2)):
+            in_range(name, val, 0.0, float("inf"), low_open=True, unit="m^2")
+        u = np.array([qs, f, a1, a2, pc1, pc2])
+        y = static_equilibrium(p, u, friction_offset=off)
     return OperatingPoint(p=p, y=y, u=u, design=d, temperature=temp)
 
 
