@@ -174,3 +174,27 @@ def test_steady_json_stick_band_against_hand_force_balance(capsys):
     assert lo == pytest.approx(-hi, rel=1e-6)
     assert r["stick_band_ess_percent"] == pytest.approx([abs(lo), abs(hi)], rel=1e-12)
     assert r["stick_band_x"][0] < 0.0 < r["stick_band_x"][1]
+
+
+def test_stick_band_force_balance_with_a_one_sided_shaft(capsys):
+    # The same hand balance with the shaft through the b1 end only: A_e1 = pi r^2 -
+    # pi d^2/4, A_e2 = pi r^2 (hand values below).  Swapping the two areas would miss
+    # each edge by a_sh (Pb1 - Pb2) (over 1 N here, asserted), far above the 1e-5 N
+    # tolerance, so this pins which end the shaft's area comes off.
+    assert main(["steady", "--json", "--set", "shaft_ends=1"]) == 0
+    r = json.loads(capsys.readouterr().out)
+    a_full = math.pi * 0.0133**2
+    a_sh = math.pi * 0.006**2 / 4.0
+    k_f = 2 * 0.61 * 0.98 * math.cos(math.radians(69.0))
+    for e in r["stick_band_edges"]:
+        f_flow = k_f * (e["A_v2"] * (e["Pa2"] - e["PL2"]) - e["A_v1"] * (e["Pa1"] - e["PL1"]))
+        f_stop = -1e8 * (_smooth_ramp(e["x"] - 1.5e-3, 1e-6) - _smooth_ramp(-e["x"] - 1.5e-3,
+                                                                             1e-6))
+        lhs = (a_full - a_sh) * e["Pb1"] - a_full * e["Pb2"] + f_flow + f_stop
+        assert lhs == pytest.approx(-e["friction_offset"], abs=1e-5)
+        assert abs(a_sh * (e["Pb1"] - e["Pb2"])) > 1.0  # the swap would be visible
+    # one gland's friction only: F = F_s + 1 x F_seal = 6 N
+    assert sorted(e["friction_offset"] for e in r["stick_band_edges"]) == pytest.approx(
+        [-6.0, 6.0], rel=1e-12)
+    # the bias shifts the spool toward b1 and the ratio off 50:50 (tests of the shaft)
+    assert r["x"] < 0.0 and r["QL1"] < r["QL2"]
