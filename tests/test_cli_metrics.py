@@ -257,3 +257,24 @@ def test_all_flows_1e308_exit_2_one_line(tmp_path, capsys):
             assert_one_error_line(err, p, "values too large", "overflow")
         else:  # with a Qs column nothing overflows: a finite answer, no warning
             assert rc == 0 and "Warning" not in err and "nan" not in out
+
+
+@pytest.mark.parametrize("v_end, ok", [(0.0, True), (1e-6, False)])
+def test_a_spool_speed_column_adds_the_at_rest_check(tmp_path, capsys, v_end, ok):
+    # A file with a v column (simulate --out writes one) is steady only if the spool is
+    # at rest at its end (simulation.steadiness: |v| <= 1e-9 m/s), as simulate judges it;
+    # the same flows without the column pass on the drift check alone.
+    t, q1, q2 = response()
+    v = np.where(t > 0.4, v_end, 0.0)
+    path = tmp_path / "with_v.csv"
+    np.savetxt(path, np.column_stack([t, q1, q2, v]), delimiter=",", header="t,QL1,QL2,v",
+               comments="", fmt="%.17g")
+    rc, out, err = run(capsys, "metrics", str(path), "--step-time", "0.4", "--json")
+    if ok:
+        assert rc == 0 and json.loads(out)["steady"] is True
+    else:
+        assert rc == 2
+        assert_one_error_line(err, "with_v.csv", "spool still moves", "--allow-unsteady")
+        rc, out, _ = run(capsys, "metrics", write(tmp_path / "no_v.csv", t, q1, q2),
+                         "--step-time", "0.4", "--json")
+        assert rc == 0 and json.loads(out)["steady"] is True

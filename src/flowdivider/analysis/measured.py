@@ -33,7 +33,7 @@ from flowdivider.units import flow_factor
 from flowdivider.validate import finite_array
 
 REQUIRED_COLUMNS = ("t", "QL1", "QL2")
-OPTIONAL_COLUMNS = ("Qs",)
+OPTIONAL_COLUMNS = ("Qs", "v")
 MIN_ROWS = 3
 #: samples the steady-state window at the end of a record must hold for its steadiness
 #: (the band check and the drift's straight-line fit) to be judged at all
@@ -56,6 +56,9 @@ class Recording:
         Where the data came from (the file path).
     qs_measured : bool
         True if ``Qs`` was a column of the file.
+    v : ndarray or None
+        Spool speed [m/s] when the file has a ``v`` column (a simulated record,
+        ``simulate --out``): the steady check then also asks the spool to be at rest.
     """
 
     t: np.ndarray
@@ -64,6 +67,7 @@ class Recording:
     Qs: np.ndarray
     source: str = ""
     qs_measured: bool = True
+    v: np.ndarray | None = None
 
     def metrics(self, step_time: float, **kwargs) -> StepMetrics:
         """:func:`flowdivider.analysis.metrics.step_metrics` of this recording.
@@ -164,7 +168,8 @@ def read_response_csv(path, unit: str = "m3/s") -> Recording:
             cols = [np.array(data[c]) for c in ("QL1", "QL2", "Qs") if c in data]
             what = "the flows in m^3/s" if factor != 1.0 else "QL1 + QL2"
             raise InputFileError(_overflow_message(name, what, *cols)) from None
-    return Recording(t=t, QL1=q1, QL2=q2, Qs=qs, source=name, qs_measured=has_qs)
+    v = np.array(data["v"]) if "v" in data else None
+    return Recording(t=t, QL1=q1, QL2=q2, Qs=qs, source=name, qs_measured=has_qs, v=v)
 
 
 def _read_text(p: Path, name: str) -> str:

@@ -106,15 +106,15 @@ _LABELS = {
 
 
 def _steadiness(rec, met, qs, allow_unsteady: bool):
-    """The steady check of a recording (:mod:`flowdivider.simulation.steadiness`; no
-    spool speed, so the drift of the pointwise Eq. 8 error only); refused unless
-    ``--allow-unsteady``."""
+    """The steady check of a recording (:mod:`flowdivider.simulation.steadiness`: the
+    drift of the pointwise Eq. 8 error, and the spool at rest when the file has a ``v``
+    column, as ``simulate --out`` writes); refused unless ``--allow-unsteady``."""
     from flowdivider.simulation.steadiness import check_steadiness, eq8_error
 
     QS = rec.Qs if qs is None and rec.qs_measured else (rec.QL1 + rec.QL2 if qs is None
                                                          else qs)
     e8 = eq8_error(rec.QL1, rec.QL2, QS, met.q_l1d / met.qs_ss, met.q_l2d / met.qs_ss)
-    st = check_steadiness(rec.t, e8, met.step_time)
+    st = check_steadiness(rec.t, e8, met.step_time, rec.v)
     if not st.steady and not allow_unsteady:
         raise ParameterError(
             f"{rec.source}: the response is not steady at the end of the record: "
