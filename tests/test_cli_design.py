@@ -3,7 +3,6 @@ documents every parameter; ``show`` resolves files and overrides; bad ``--out`` 
 
 from __future__ import annotations
 
-import json
 import math
 import tomllib
 
@@ -12,19 +11,7 @@ import pytest
 from flowdivider.cli.design import engineering
 from flowdivider.cli.main import main
 from flowdivider.design import ValveDesign
-
-
-def run_cli(capsys, *argv: str) -> tuple[int, str, str]:
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
-def run_json(capsys, *argv: str) -> dict:
-    code, out, err = run_cli(capsys, *argv, "--json")
-    assert code == 0, err
-    assert out.count("\n") == 1  # exactly one JSON object on stdout
-    return json.loads(out)
+from test_cli_foundation import run_cli, run_json  # the shared CLI helpers
 
 
 def _blocks(text: str) -> dict[str, list[str]]:

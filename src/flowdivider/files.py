@@ -78,8 +78,13 @@ def dumps(obj: Any, indent: int | None = None, sort_keys: bool = False) -> str:
 def write_json(path: str | os.PathLike[str], obj: Any, *, indent: int = 2,
                sort_keys: bool = True) -> Path:
     """Write :func:`jsonable` ``(obj)`` to ``path`` atomically (temp file, fsync, rename)."""
+    return write_text(path, dumps(obj, indent=indent, sort_keys=sort_keys) + "\n")
+
+
+def write_text(path: str | os.PathLike[str], text: str) -> Path:
+    """Write ``text`` to ``path`` atomically: a temporary file in the same directory,
+    fsync, rename, so a reader or an interrupted run never sees half a file."""
     path = Path(path)
-    text = dumps(obj, indent=indent, sort_keys=sort_keys) + "\n"
     tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
         with open(tmp, "w", encoding="utf-8") as fh:

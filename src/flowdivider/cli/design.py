@@ -22,7 +22,6 @@ paper design).  JSON keys: ``design`` (name -> SI value), ``units`` (name -> SI 
 from __future__ import annotations
 
 import argparse
-import os
 from pathlib import Path
 
 from flowdivider.cli._common import ParameterError, add_design_args, load_design, table
@@ -85,20 +84,14 @@ def _template(args: argparse.Namespace, design: ValveDesign) -> tuple[dict, str]
 
 
 def _write_atomic(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` through a temporary file in the same directory."""
+    """:func:`flowdivider.files.write_text`, its OS error as the ``--out`` error line."""
+    from flowdivider.files import write_text
+
     path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
     try:
-        with open(tmp, "w", encoding="utf-8") as fh:
-            fh.write(text)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
+        write_text(path, text)
     except OSError as e:
         raise ParameterError(f"--out {str(path)!r} cannot be written ({e.strerror})") from None
-    finally:
-        if tmp.exists():
-            tmp.unlink()
 
 
 def engineering(value: float, unit: str) -> str:
