@@ -291,12 +291,13 @@ def standard():
 def _standard_setup(d):
     s = sizing.size_design(d)
     p = model.build_params(d, sizing=s)
-    u0 = np.array([1e-3, 0.5, s.A_L, s.A_L, 0.0, 0.0])
+    u0 = np.array([1e-3, 0.5, s.A_L, s.A_L, 0.0, 0.0, 0.0, 0.0])
     u1 = u0.copy()
     u1[model.U_AL1] = s.A_L_step
     y0 = steady.static_equilibrium(p, u0)
     sig = [inputs.Constant(1e-3), inputs.Constant(0.5), inputs.Step(0.4, s.A_L, s.A_L_step),
-           inputs.Constant(s.A_L), inputs.Constant(0.0), inputs.Constant(0.0)]
+           inputs.Constant(s.A_L), inputs.Constant(0.0), inputs.Constant(0.0),
+           inputs.Constant(0.0), inputs.Constant(0.0)]
     segs = inputs.segments(sig, 1.0)
     t_out = np.linspace(0.0, 1.0, 1001)
     U = np.where((t_out <= 0.4)[:, None], u0, u1)  # boundary: end of the earlier segment
@@ -343,7 +344,19 @@ def _random_model_points(seed: int, n: int):
         y[model.S_Z] = rng.uniform(-2.0, 2.0) * d.F_s / d.sigma0  # presliding range
         u = np.array([rng.uniform(2e-4, 2e-3), rng.uniform(0.0, 1.0),
                       s.A_L * rng.uniform(0.5, 2.0), s.A_L * rng.uniform(0.5, 2.0),
-                      rng.uniform(0.0, 5e6), rng.uniform(0.0, 5e6)])
+                      rng.uniform(0.0, 5e6), rng.uniform(0.0, 5e6),
+                      rng.uniform(0.0, 3e4), rng.uniform(0.0, 3e4)])
+        p[model.P_ON_BRIDGE] = rng.integers(0, 2)  # the conventional divider too
+        p[model.P_DF2] = rng.uniform(-0.02, 0.02)  # a sensing channel off its place
+        y[model.S_Y1:] = 0.0
+        if rng.random() < 0.5:  # half the points with a cylinder on each outlet
+            p = model.set_cylinders(p, A_c=tuple(rng.uniform(5e-4, 3e-3, 2)),
+                                    mass=tuple(rng.uniform(10.0, 1e3, 2)),
+                                    B=tuple(rng.uniform(0.0, 1e3, 2)),
+                                    F_c=tuple(rng.uniform(0.0, 500.0, 2)),
+                                    stroke=0.5, y0=0.01)
+            y[[model.S_Y1, model.S_Y2]] = rng.uniform(-0.05, 0.55, 2)  # stops included
+            y[[model.S_YD1, model.S_YD2]] = rng.uniform(-0.5, 0.5, 2)
         yield y, p, u
 
 
@@ -427,7 +440,8 @@ def test_one_interpolator_compiled_and_in_python_gives_bitwise_the_same_inputs()
     for _ in range(50):
         K = int(rng.integers(2, 12))
         T = np.cumsum(rng.uniform(0.01, 0.3, K))
-        U = rng.standard_normal((K, model.N_INPUTS)) * 10.0 ** rng.integers(-6, 7, (1, 6))
+        U = (rng.standard_normal((K, model.N_INPUTS))
+             * 10.0 ** rng.integers(-6, 7, (1, model.N_INPUTS)))
         ts = np.r_[T, rng.uniform(T[0] - 0.1, T[-1] + 0.1, 30)]
         for t in ts:
             a = np.empty(model.N_INPUTS)
@@ -486,10 +500,12 @@ def _variants(standard):
     u2[model.U_PHI] = 0.4
     sig2 = [inputs.Constant(1e-3), inputs.Constant(0.4),
             inputs.Step(0.4, s["sizing"].A_L, s["sizing"].A_L_step),
-            inputs.Constant(s["sizing"].A_L), inputs.Constant(0.0), inputs.Constant(0.0)]
+            inputs.Constant(s["sizing"].A_L), inputs.Constant(0.0), inputs.Constant(0.0),
+            inputs.Constant(0.0), inputs.Constant(0.0)]
     sig3 = [inputs.Ramp(0.1, 0.2, 1e-3, 1.1e-3), inputs.Constant(0.5),
             inputs.Step(0.4, s["sizing"].A_L, s["sizing"].A_L_step),
-            inputs.Constant(s["sizing"].A_L), inputs.Constant(0.0), inputs.Constant(0.0)]
+            inputs.Constant(s["sizing"].A_L), inputs.Constant(0.0), inputs.Constant(0.0),
+            inputs.Constant(0.0), inputs.Constant(0.0)]
     P = np.array([s["p"], p2, s["p"]])
     U0 = np.array([s["u0"], u2, s["u0"]])
     segs = [s["segs"], inputs.segments(sig2, 1.0), inputs.segments(sig3, 1.0)]
@@ -508,7 +524,7 @@ def test_equilibrium_fast_matches_static_equilibrium(standard):
     for k in range(3):
         z = steady._ideal_guess(P[k], U0[k])
         Yg[k, model.S_X] = z[0]
-        Yg[k, model.S_PS:model.S_PB2 + 1] = z[1:]
+        Yg[k, model.S_PS:model.S_PB2 + 1] = z[1:1 + steady.N_ZP]
     Y, ok = fast.equilibrium_fast_batch(Yg, P, U0)
     assert ok.all()
     for k in range(3):
@@ -550,7 +566,7 @@ def test_one_equilibrium_residual_for_both_static_solvers(standard):
         u[model.U_PHI] = rng.uniform(0.05, 0.95)
         u[[model.U_PC1, model.U_PC2]] = rng.uniform(0.0, 5e6, 2)
         zs = np.r_[rng.uniform(-1.2, 1.2) * s["design"].x_stop / steady.X_SCALE,
-                   rng.uniform(0.0, 25.0, steady.N_Z - 1)]
+                   rng.uniform(0.0, 25.0, steady.N_ZP), 0.0, 0.0]
         f_off = rng.uniform(-10.0, 10.0)
         y[:] = 0.0
         y[model.S_PC1], y[model.S_PC2] = u[model.U_PC1], u[model.U_PC2]

@@ -145,7 +145,9 @@ def test_load_lags_dropped_consistently(table3):
     full = np.sort_complex(np.linalg.eigvals(
         lin.A_full * m.STATE_SCALE[None, :] / m.STATE_SCALE[:, None]))
     tau = lin.p[m.P_TAU]
-    expect = np.sort_complex(np.concatenate([table3.eigenvalues, [-1 / tau, -1 / tau, 0]]))
+    # and the four states of the (absent) load cylinders are inert: four zeros more
+    expect = np.sort_complex(np.concatenate([table3.eigenvalues, [-1 / tau, -1 / tau, 0],
+                                             [0.0] * 4]))
     np.testing.assert_allclose(full, expect, rtol=1e-7, atol=1e-9 * np.abs(expect).max())
     assert not np.any(lin.A_full[m.S_Z]) and not np.any(lin.A_full[:, m.S_Z])
     assert lin.A.shape == (9, 9) and lin.state_names == m.STATE_NAMES[:9]
@@ -752,7 +754,9 @@ def _simulate(lin, dx, t_end):
     p, u = lin.p, lin.u
     y0 = lin.y0.copy()
     y0[m.S_X] += dx
-    idx = np.arange(m.N_STATES) if p[m.P_ON_FRIC] else np.delete(np.arange(m.N_STATES), m.S_Z)
+    idx = m.active_states(p)  # no cylinders here: their states are inert
+    if not p[m.P_ON_FRIC]:
+        idx = idx[idx != m.S_Z]
 
     def f(t, yy):
         y = y0.copy()

@@ -148,7 +148,7 @@ def loads_at_pressure(p: np.ndarray, qs: float, phi_frac: float, PL: float,
     cd2 = p[m.P_CD] * math.sqrt(2.0 * (PL - Pc2) / p[m.P_RHO])
     y = None
     for _ in range(8):
-        u = np.array([qs, phi_frac, flows[0] / cd1, flows[1] / cd2, Pc1, Pc2])
+        u = np.array([qs, phi_frac, flows[0] / cd1, flows[1] / cd2, Pc1, Pc2, 0.0, 0.0])
         y = static_equilibrium(p, u, guess=y)
         out = m.outputs(y, p, u)
         flows = (float(out[m.O_QL1]), float(out[m.O_QL2]))

@@ -166,6 +166,20 @@ class ValveDesign:
     V_L: float = _p(2e-5, "m^3", "load line volume, each branch", "assumed", 0.0, 1.0)
     V_b0: float = _p(2e-6, "m^3", "spool end chamber volume at x = 0", "assumed", 0.0, 1.0)
 
+    # --- manufacturing deviations (0 = the nominal, symmetric valve) ------------------
+    dA_o: float = _p(0.0, "-", "fixed-orifice mismatch (A_o1 - A_o2)/A_o: A_o1 = A_o (1 + dA_o/2),"
+                     " A_o2 = A_o (1 - dA_o/2)", "tolerance (nominal 0)", -0.5, 0.5,
+                     low_open=False, group="tolerance")
+    dphi_2: float = _p(0.0, "rad", "angular offset of bridge 2's sensing channel from its "
+                       "nominal position (moves bridge 2's tap by dphi_2/phi0)",
+                       "tolerance (nominal 0)", -0.5, 0.5, low_open=False, group="tolerance")
+    ddelta_1: float = _p(0.0, "m", "deviation of the side-1 lands' radial clearance from delta",
+                         "tolerance (nominal 0)", -1e-3, 1e-3, low_open=False,
+                         group="tolerance")
+    ddelta_2: float = _p(0.0, "m", "deviation of the side-2 lands' radial clearance from delta",
+                         "tolerance (nominal 0)", -1e-3, 1e-3, low_open=False,
+                         group="tolerance")
+
     def __post_init__(self) -> None:
         # runs on construction and on dataclasses.replace: every field must be a real
         # number (a string, bool or None is refused, not converted) and is stored as float
@@ -190,6 +204,11 @@ class ValveDesign:
                 f"delta = {self.delta:g} m is not a thin clearance for the spool radius "
                 f"r = {self.r:g} m: the annular leakage and shear laws need delta <= "
                 f"{DELTA_MAX_FRAC:g} r = {DELTA_MAX_FRAC * self.r:g} m")
+        for side, dd in ((1, self.ddelta_1), (2, self.ddelta_2)):
+            if self.delta + dd <= 0.0:
+                raise ParameterError(
+                    f"ddelta_{side} = {dd:g} m leaves no clearance: delta + ddelta_{side} "
+                    f"must be > 0 (delta = {self.delta:g} m)")
         if self.shaft_ends not in (0.0, 1.0, 2.0):
             raise ParameterError(f"shaft_ends = {self.shaft_ends:g} must be 0, 1 or 2")
         if self.d_shaft >= 2.0 * self.r:

@@ -15,10 +15,13 @@ equations by construction.  Every equation is listed with its source in
 States (``S_*`` indices, SI): ``x`` [m], ``v`` [m/s], ``Ps, Pa1, Pa2, PL1, PL2, Pb1, Pb2``
 [Pa], ``Pc1, Pc2`` [Pa], the back-pressure of each load (0 for a plain load
 orifice to tank; the lagged setting of a pressure-setting load such as the test
-rig's counterbalance valves), and ``z`` [m], the LuGre bristle deflection of the
+rig's counterbalance valves), ``z`` [m], the LuGre bristle deflection of the
 spool's friction contact (Canudas de Wit et al. 1995): friction that holds a spool
-still below breakaway.  Inputs (``U_*``): ``Qs`` [m^3/s], ``phi_frac`` [-],
-``A_L1, A_L2`` [m^2] and the commanded load settings ``Pc1_cmd, Pc2_cmd`` [Pa].
+still below breakaway, and the two load cylinders' piston travel and speed
+``y1, yd1, y2, yd2`` [m, m/s] (zero and inert unless a cylinder is connected:
+``A_c1, A_c2 > 0``, :func:`set_cylinders`).  Inputs (``U_*``): ``Qs`` [m^3/s],
+``phi_frac`` [-], ``A_L1, A_L2`` [m^2], the commanded load settings ``Pc1_cmd,
+Pc2_cmd`` [Pa] and the cylinders' external (load) forces ``F1, F2`` [N].
 """
 
 from __future__ import annotations
@@ -45,38 +48,43 @@ from flowdivider.physics import (
 from flowdivider.sizing import Sizing, size_design
 
 # ---------------------------------------------------------------- state layout
-STATE_NAMES = ("x", "v", "Ps", "Pa1", "Pa2", "PL1", "PL2", "Pb1", "Pb2", "Pc1", "Pc2", "z")
-S_X, S_V, S_PS, S_PA1, S_PA2, S_PL1, S_PL2, S_PB1, S_PB2, S_PC1, S_PC2, S_Z = range(12)
-N_STATES = 12
-#: typical magnitude of each state, for tolerances and scaling [m, m/s, Pa ..., m]
-STATE_SCALE = np.array([1e-3, 1e-2] + [1e6] * 9 + [1e-6])
+STATE_NAMES = ("x", "v", "Ps", "Pa1", "Pa2", "PL1", "PL2", "Pb1", "Pb2", "Pc1", "Pc2", "z",
+               "y1", "yd1", "y2", "yd2")
+(S_X, S_V, S_PS, S_PA1, S_PA2, S_PL1, S_PL2, S_PB1, S_PB2, S_PC1, S_PC2, S_Z,
+ S_Y1, S_YD1, S_Y2, S_YD2) = range(16)
+N_STATES = 16
+#: typical magnitude of each state, for tolerances and scaling [m, m/s, Pa ..., m,
+#: then m, m/s for the cylinders]
+STATE_SCALE = np.array([1e-3, 1e-2] + [1e6] * 9 + [1e-6] + [0.1, 0.1, 0.1, 0.1])
 
 #: structural nonzeros of d(dy/dt)/dy (row: derivative, column: state), read off the
 #: equations of :func:`model_eval` (docs/model.md Sec. 5): the spool's acceleration sees
 #: every pressure but Ps and the load lags; each chamber its own neighbours; z only v and
 #: itself.  A superset of the entries any state or parameter can make nonzero (tested in
 #: tests/test_fast_core.py); the compiled integrator groups independent columns with it.
-JAC_PATTERN = np.zeros((12, 12), dtype=bool)
+JAC_PATTERN = np.zeros((16, 16), dtype=bool)
 for _row, _cols in (
     (0, (1,)),                                  # dx/dt = v
     (1, (0, 1, 3, 4, 5, 6, 7, 8, 11)),          # m dv/dt: forces of x, v, Pa, PL, Pb, z
     (2, (2, 3, 4, 7, 8)),                       # Ps: fixed orifices, bridge supply sides
     (3, (0, 2, 3, 5, 7)),                       # Pa1: Q_o1, Q_ba1, Q_lk, Q_v1(x)
     (4, (0, 2, 4, 6, 8)),                       # Pa2
-    (5, (0, 3, 5, 6, 9)),                       # PL1: Q_v1(x), Q_L1(Pc1), Q_lk12
-    (6, (0, 4, 5, 6, 10)),                      # PL2
+    (5, (0, 3, 5, 6, 9, 12, 13)),               # PL1: Q_v1(x), Q_L1(Pc1, yd1), V(y1)
+    (6, (0, 4, 5, 6, 10, 14, 15)),              # PL2
     (7, (0, 1, 2, 3, 7)),                       # Pb1: V_b1(x), A_e1 v, bridge 1
     (8, (0, 1, 2, 4, 8)),                       # Pb2
     (9, (9,)), (10, (10,)),                     # load lags
     (11, (1, 11)),                              # LuGre bristle
+    (12, (13,)), (14, (15,)),                   # dy/dt = yd
+    (13, (5, 12, 13)), (15, (6, 14, 15)),       # pistons: A_c PL, stops(y), friction(yd)
 ):
     JAC_PATTERN[_row, list(_cols)] = True
 del _row, _cols
 
 # ---------------------------------------------------------------- input layout
-INPUT_NAMES = ("Qs", "phi_frac", "A_L1", "A_L2", "Pc1_cmd", "Pc2_cmd")
-U_QS, U_PHI, U_AL1, U_AL2, U_PC1, U_PC2 = range(6)
-N_INPUTS = 6
+INPUT_NAMES = ("Qs", "phi_frac", "A_L1", "A_L2", "Pc1_cmd", "Pc2_cmd", "F1", "F2")
+U_QS, U_PHI, U_AL1, U_AL2, U_PC1, U_PC2, U_F1, U_F2 = range(8)
+N_INPUTS = 8
 
 # ---------------------------------------------------------------- algebraic outputs
 OUTPUT_NAMES = (
@@ -97,18 +105,30 @@ PARAM_NAMES = (
     "eps_stop", "V_s", "V_a", "V_L", "V_b0", "tau_load",
     "on_flow_forces", "on_friction", "on_leakage", "on_damping", "on_stops",
     "sigma0", "sigma1", "F_seal_total", "A_e1", "A_e2", "k_groove",
+    "df2", "G_lk_pilot2", "G_lk_rim2", "on_bridge",
+    "A_c1", "A_c2", "m_c1", "m_c2", "B_c1", "B_c2", "F_cc1", "F_cc2", "v_cc",
+    "stroke", "y_c0", "k_cstop", "c_cstop",
 )
 (P_RHO, P_BETA, P_CD, P_CV, P_JET, P_PCR, P_AO1, P_AO2, P_RN, P_NN, P_H0, P_ALEAK, P_RG,
  P_RMIN, P_RPIL, P_GLKP, P_GLKR, P_GLKC, P_AE, P_MASS, P_BV, P_FC, P_FS, P_VS, P_VEPS,
  P_XSTOP, P_KSTOP, P_CSTOP, P_EPSSTOP, P_VSRC, P_VA, P_VL, P_VB0, P_TAU, P_ON_FLOW,
  P_ON_FRIC, P_ON_LEAK, P_ON_DAMP, P_ON_STOPS, P_SIG0, P_SIG1, P_FSEAL, P_AE1, P_AE2,
- P_KG) = range(45)
-N_PARAMS = 45
+ P_KG, P_DF2, P_GLKP2, P_GLKR2, P_ON_BRIDGE, P_AC1, P_AC2, P_MC1, P_MC2, P_BC1, P_BC2,
+ P_FCC1, P_FCC2, P_VCC, P_STROKE, P_YC0, P_KCS, P_CCS) = range(62)
+N_PARAMS = 62
 
 #: smoothing width of the end stops [m] (assumed; far below the stroke)
 EPS_STOP = 1e-6
 #: smallest chamber volume allowed when the spool moves [m^3] (numerical guard)
 V_MIN = 1e-9
+#: velocity scale of a cylinder's regularised Coulomb friction ``F_c tanh(yd / v_cc)``
+#: [m/s] (numerical; a cylinder of this model moves at 0.1-1 m/s, far above it)
+V_CC = 1e-3
+#: cylinder end-stop stiffness [N/m] and damping [N s/m] (assumed: a stiff penalty
+#: contact, as the spool's stops) and smoothing width [m]
+K_CSTOP = 1e9
+C_CSTOP = 1e5
+EPS_CSTOP = 1e-5
 
 
 @dataclass(frozen=True)
@@ -194,8 +214,10 @@ def build_params(
     p[P_CV] = d.Cv
     p[P_JET] = d.jet_angle
     p[P_PCR] = d.p_cr
-    p[P_AO1] = s.A_o if A_o1 is None else A_o1
-    p[P_AO2] = s.A_o if A_o2 is None else A_o2
+    # the valve's own fixed orifices carry the manufacturing mismatch dA_o; external
+    # orifices given as A_o1, A_o2 (the rig's) are taken as set
+    p[P_AO1] = s.A_o * (1.0 + 0.5 * d.dA_o) if A_o1 is None else A_o1
+    p[P_AO2] = s.A_o * (1.0 - 0.5 * d.dA_o) if A_o2 is None else A_o2
     p[P_RN] = s.R_n
     p[P_NN] = d.n_notch
     p[P_H0] = s.h0
@@ -203,12 +225,18 @@ def build_params(
     p[P_RG] = s.R_g * f_mu  # laminar: R ~ mu (geometry sized at 40 degC)
     p[P_RMIN] = d.R_min_frac * p[P_RG]
     p[P_RPIL] = d.R_pilot * f_mu
-    p[P_GLKP] = annular_leakage_conductance(d.r, d.delta, d.L_pilot, mu, d.ecc)
-    p[P_GLKR] = annular_leakage_conductance(d.r, d.delta, d.trim, mu, d.ecc)
-    p[P_GLKC] = annular_leakage_conductance(d.r, d.delta, d.L_centre, mu, d.ecc)
+    # clearances of the side-1 and side-2 lands (delta + ddelta_i; the centre land sees
+    # their mean), Merritt 1967 Eq. 4-11
+    dl1, dl2 = d.delta + d.ddelta_1, d.delta + d.ddelta_2
+    p[P_GLKP] = annular_leakage_conductance(d.r, dl1, d.L_pilot, mu, d.ecc)
+    p[P_GLKR] = annular_leakage_conductance(d.r, dl1, d.trim, mu, d.ecc)
+    p[P_GLKP2] = annular_leakage_conductance(d.r, dl2, d.L_pilot, mu, d.ecc)
+    p[P_GLKR2] = annular_leakage_conductance(d.r, dl2, d.trim, mu, d.ecc)
+    p[P_GLKC] = annular_leakage_conductance(d.r, 0.5 * (dl1 + dl2), d.L_centre, mu, d.ecc)
     p[P_AE] = s.A_e
     p[P_MASS] = d.mass
-    p[P_BV] = s.B_visc * f_mu
+    # film shear ~ 1/clearance: half the lands on each side (Newton's law of viscosity)
+    p[P_BV] = s.B_visc * f_mu * 0.5 * (d.delta / dl1 + d.delta / dl2)
     p[P_FC] = d.F_c
     p[P_FS] = d.F_s
     p[P_VS] = d.v_s
@@ -235,7 +263,77 @@ def build_params(
     p[P_AE2] = s.A_e - (a_sh if d.shaft_ends >= 2.0 else 0.0)
     a_g = d.b * d.h_g
     p[P_KG] = d.K_groove * rho / (2.0 * a_g * a_g) if e.entrance_losses else 0.0
+    p[P_DF2] = d.dphi_2 / d.phi0  # bridge 2's tap moved by its channel's angular offset
+    p[P_ON_BRIDGE] = 1.0
+    # no cylinders: A_c = 0 makes the four cylinder states inert (set_cylinders)
+    p[P_AC1] = p[P_AC2] = 0.0
+    p[P_MC1] = p[P_MC2] = 1.0
+    p[P_BC1] = p[P_BC2] = p[P_FCC1] = p[P_FCC2] = 0.0
+    p[P_VCC] = V_CC
+    p[P_STROKE] = 1.0
+    p[P_YC0] = 0.0
+    p[P_KCS] = K_CSTOP
+    p[P_CCS] = C_CSTOP
     return p
+
+
+def conventional(p: np.ndarray) -> np.ndarray:
+    """The parameters of a conventional fixed-ratio divider (paper Fig. 1) with the same
+    orifices, spool and chambers: the bridges are cut from ``P_s`` (``Q_sb = 0``), so
+    each spool end sees its ``P_a`` through the groove's ``(1 - f) R_g + R_min`` (a
+    damping orifice) and the ratio is that of the fixed orifices, whatever ``phi_frac``
+    (paper Sec. 2: "the pressures downstream of the fixed orifices, P_a1 and P_a2, act
+    on the spool ends")."""
+    q = np.array(p, dtype=float)
+    q[P_ON_BRIDGE] = 0.0
+    return q
+
+
+def set_cylinders(p: np.ndarray, A_c: tuple[float, float], mass: tuple[float, float],
+                  B: tuple[float, float], F_c: tuple[float, float], stroke: float,
+                  y0: float) -> np.ndarray:
+    r"""Parameters with a load cylinder on each outlet (a copy of ``p``).
+
+    Each outlet line (volume ``V_L``) feeds the cap side of a cylinder of piston area
+    ``A_c`` [m^2]; the rod side drains to tank (0 gauge; its return line is neglected).
+    The load flow is the swept flow ``Q_L = A_c \dot y`` (plus any load orifice
+    ``A_L``, normally 0 with a cylinder), the line's volume grows with the travel
+    ``V_L + A_c y``, and the piston obeys Newton's law (docs/model.md Sec. 5.1)
+
+    .. math::
+        m_c \ddot y = A_c P_L - F(t) - B \dot y - F_c 	anh(\dot y / v_{cc}) + F_{stop}
+
+    with end stops at ``y = -y0`` (the cap end) and ``y = stroke - y0`` [m]: ``y`` is
+    the travel from the start position, ``y0`` from the cap end.
+
+    Parameters
+    ----------
+    A_c : (2,) piston (cap-side) areas [m^2], > 0
+    mass : (2,) moving masses of piston, rod and load [kg], > 0
+    B : (2,) viscous friction coefficients [N s/m], >= 0
+    F_c : (2,) Coulomb (seal) friction [N], >= 0
+    stroke : float
+        Stroke of both cylinders [m].
+    y0 : float
+        Start position from the cap-end stop [m], in [0, stroke).
+    """
+    from flowdivider.validate import in_range, positive
+
+    q = np.array(p, dtype=float)
+    for i, (a, mc, b, fc) in enumerate(zip(A_c, mass, B, F_c, strict=True)):
+        positive(f"A_c{i + 1}", a, "m^2")
+        positive(f"m_c{i + 1}", mc, "kg")
+        in_range(f"B_c{i + 1}", b, 0.0, 1e9, low_open=False, unit="N s/m")
+        in_range(f"F_cc{i + 1}", fc, 0.0, 1e9, low_open=False, unit="N")
+    positive("stroke", stroke, "m")
+    in_range("y0", y0, 0.0, stroke, low_open=False, high_open=True, unit="m")
+    q[P_AC1], q[P_AC2] = A_c
+    q[P_MC1], q[P_MC2] = mass
+    q[P_BC1], q[P_BC2] = B
+    q[P_FCC1], q[P_FCC2] = F_c
+    q[P_STROKE] = stroke
+    q[P_YC0] = y0
+    return q
 
 
 @register_jitable
@@ -274,28 +372,36 @@ def model_eval(y, p, u, dy, out):
     Qv1 = orifice_flow(cd * Av1, Pa1 - PL1, rho, pcr)
     Qv2 = orifice_flow(cd * Av2, Pa2 - PL2, rho, pcr)
 
-    # ---- loads: orifice A_L to the load's back-pressure Pc (0 = tank)
-    QL1 = orifice_flow(cd * u[U_AL1], PL1 - Pc1, rho, pcr)
-    QL2 = orifice_flow(cd * u[U_AL2], PL2 - Pc2, rho, pcr)
+    # ---- loads: orifice A_L to the load's back-pressure Pc (0 = tank), plus the flow a
+    # cylinder's piston sweeps, A_c dy/dt (set_cylinders; A_c = 0 without a cylinder)
+    Ac1 = p[P_AC1]
+    Ac2 = p[P_AC2]
+    QL1 = orifice_flow(cd * u[U_AL1], PL1 - Pc1, rho, pcr) + Ac1 * y[S_YD1]
+    QL2 = orifice_flow(cd * u[U_AL2], PL2 - Pc2, rho, pcr) + Ac2 * y[S_YD2]
 
     # ---- hydraulic bridges (laminar grooves; tap at f = phi/phi0), paper Eqs. 3-4
+    # bridge 2's tap f2 is f moved by its sensing channel's angular offset (df2 =
+    # dphi_2/phi0, a manufacturing deviation); on_bridge = 0 cuts both bridges from P_s:
+    # a conventional divider (Fig. 1, :func:`conventional`)
     f = min(max(u[U_PHI], 0.0), 1.0)
+    f2 = min(max(u[U_PHI] + p[P_DF2], 0.0), 1.0)
     Rg = p[P_RG]
     Rmin = p[P_RMIN]
     Rpil = p[P_RPIL]
     # entrance loss where the groove is fed from P_s (Idelchik; resistive_flow)
     kg = p[P_KG]
-    Qsb1 = resistive_flow(Ps - Pb1, f * Rg + Rmin + Rpil, kg)
+    onb = p[P_ON_BRIDGE]
+    Qsb1 = onb * resistive_flow(Ps - Pb1, f * Rg + Rmin + Rpil, kg)
     Qba1 = (Pb1 - Pa1) / ((1.0 - f) * Rg + Rmin)
-    Qsb2 = resistive_flow(Ps - Pb2, (1.0 - f) * Rg + Rmin + Rpil, kg)
-    Qba2 = (Pb2 - Pa2) / (f * Rg + Rmin)
+    Qsb2 = onb * resistive_flow(Ps - Pb2, (1.0 - f2) * Rg + Rmin + Rpil, kg)
+    Qba2 = (Pb2 - Pa2) / (f2 * Rg + Rmin)
 
     # ---- clearance leakage (Merritt Eq. 4-11), b->a, a->L, L1->L2
     lk = p[P_ON_LEAK]
     Qlkb1 = lk * p[P_GLKP] * (Pb1 - Pa1)
-    Qlkb2 = lk * p[P_GLKP] * (Pb2 - Pa2)
+    Qlkb2 = lk * p[P_GLKP2] * (Pb2 - Pa2)
     Qlka1 = lk * p[P_GLKR] * (Pa1 - PL1)
-    Qlka2 = lk * p[P_GLKR] * (Pa2 - PL2)
+    Qlka2 = lk * p[P_GLKR2] * (Pa2 - PL2)
     Qlk12 = lk * p[P_GLKC] * (PL1 - PL2)
 
     # ---- forces on the spool (positive toward b2); a shaft through an end cap takes
@@ -330,13 +436,34 @@ def model_eval(y, p, u, dy, out):
     dy[S_PS] = beta / p[P_VSRC] * (u[U_QS] - Qo1 - Qo2 - Qsb1 - Qsb2)
     dy[S_PA1] = beta / p[P_VA] * (Qo1 + Qba1 + Qlkb1 - Qv1 - Qlka1)
     dy[S_PA2] = beta / p[P_VA] * (Qo2 + Qba2 + Qlkb2 - Qv2 - Qlka2)
-    dy[S_PL1] = beta / p[P_VL] * (Qv1 + Qlka1 - QL1 - Qlk12)
-    dy[S_PL2] = beta / p[P_VL] * (Qv2 + Qlka2 - QL2 + Qlk12)
+    dy[S_PL1] = beta / (p[P_VL] + Ac1 * y[S_Y1]) * (Qv1 + Qlka1 - QL1 - Qlk12)
+    dy[S_PL2] = beta / (p[P_VL] + Ac2 * y[S_Y2]) * (Qv2 + Qlka2 - QL2 + Qlk12)
     dy[S_PB1] = beta / Vb1 * (Qsb1 - Qba1 - Qlkb1 - Ae1 * v)
     dy[S_PB2] = beta / Vb2 * (Qsb2 - Qba2 - Qlkb2 + Ae2 * v)
     dy[S_PC1] = (u[U_PC1] - Pc1) / p[P_TAU]
     dy[S_PC2] = (u[U_PC2] - Pc2) / p[P_TAU]
     dy[S_Z] = p[P_ON_FRIC] * dz
+    # ---- load cylinders (set_cylinders): travel and Newton's law of each piston
+    half = 0.5 * p[P_STROKE]
+    centre = half - p[P_YC0]
+    if Ac1 > 0.0:
+        yd = y[S_YD1]
+        dy[S_Y1] = yd
+        dy[S_YD1] = (Ac1 * PL1 - u[U_F1] - p[P_BC1] * yd - p[P_FCC1] * math.tanh(yd / p[P_VCC])
+                     + stop_force(y[S_Y1] - centre, yd, half, p[P_KCS], p[P_CCS], EPS_CSTOP)
+                     ) / p[P_MC1]
+    else:
+        dy[S_Y1] = 0.0
+        dy[S_YD1] = 0.0
+    if Ac2 > 0.0:
+        yd = y[S_YD2]
+        dy[S_Y2] = yd
+        dy[S_YD2] = (Ac2 * PL2 - u[U_F2] - p[P_BC2] * yd - p[P_FCC2] * math.tanh(yd / p[P_VCC])
+                     + stop_force(y[S_Y2] - centre, yd, half, p[P_KCS], p[P_CCS], EPS_CSTOP)
+                     ) / p[P_MC2]
+    else:
+        dy[S_Y2] = 0.0
+        dy[S_YD2] = 0.0
 
     # ---- algebraic outputs
     out[O_QO1] = Qo1
@@ -361,6 +488,20 @@ def model_eval(y, p, u, dy, out):
     out[O_FFRIC] = Ffric
     out[O_FVISC] = Fvisc
     out[O_FSTOP] = Fstop
+
+
+def active_states(p: np.ndarray) -> np.ndarray:
+    """Indices of the states that move for parameters ``p``: every state but the
+    cylinder states of an outlet with no cylinder (``A_c = 0``: zero rows and columns
+    of the Jacobian, on which nothing depends).  The reference backend integrates only
+    these (scipy's difference Jacobian grows its step for a column that never changes
+    without bound)."""
+    idle = []
+    if p[P_AC1] <= 0.0:
+        idle += [S_Y1, S_YD1]
+    if p[P_AC2] <= 0.0:
+        idle += [S_Y2, S_YD2]
+    return np.delete(np.arange(N_STATES), idle)
 
 
 def check_params(p) -> np.ndarray:

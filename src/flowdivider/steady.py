@@ -179,16 +179,31 @@ class SteadyState:
 
 @register_jitable
 def _ideal_guess_core(p, u, z):
-    """Fill ``z`` = (x, Ps, Pa1, Pa2, PL1, PL2, Pb1, Pb2) from the ideal model (Eqs. 1-6)
-    and the orifice laws: the ideal branch flows, their load and fixed-orifice drops,
-    and the spool position that balances the two branches' supply pressures (bisection
-    on the notch areas).  Plain arithmetic, so numba can compile it for batches."""
+    """Fill ``z`` = (x, Ps, Pa1, Pa2, PL1, PL2, Pb1, Pb2, yd1, yd2) from the ideal model
+    (Eqs. 1-6) and the load laws: the ideal branch flows, their load and fixed-orifice
+    drops (a cylinder's load pressure is its force balance at the speed ``Q/A_c``), and
+    the spool position that balances the two branches' supply pressures (bisection on
+    the notch areas).  Plain arithmetic, so numba can compile it for batches."""
     rho, cd = p[P_RHO_], p[P_CD_]
     qs, f = u[0], min(max(u[1], 1e-6), 1 - 1e-6)
+    if p[m.P_ON_BRIDGE] == 0.0:
+        f = 0.5  # a conventional divider: the ratio of its fixed orifices
     k = p[P_AO1_] / p[P_AO2_] * math.sqrt(1.0 / f - 1.0)
     q1, q2 = qs * k / (1 + k), qs / (1 + k)
-    PL1 = u[4] + 0.5 * rho * (q1 / (cd * u[2])) ** 2
-    PL2 = u[5] + 0.5 * rho * (q2 / (cd * u[3])) ** 2
+    yd1 = 0.0
+    yd2 = 0.0
+    if p[m.P_AC1] > 0.0:
+        yd1 = q1 / p[m.P_AC1]
+        PL1 = (u[m.U_F1] + p[m.P_BC1] * yd1
+               + p[m.P_FCC1] * math.tanh(yd1 / p[m.P_VCC])) / p[m.P_AC1]
+    else:
+        PL1 = u[4] + 0.5 * rho * (q1 / (cd * u[2])) ** 2
+    if p[m.P_AC2] > 0.0:
+        yd2 = q2 / p[m.P_AC2]
+        PL2 = (u[m.U_F2] + p[m.P_BC2] * yd2
+               + p[m.P_FCC2] * math.tanh(yd2 / p[m.P_VCC])) / p[m.P_AC2]
+    else:
+        PL2 = u[5] + 0.5 * rho * (q2 / (cd * u[3])) ** 2
     dpo1 = 0.5 * rho * (q1 / (cd * p[P_AO1_])) ** 2
     dpo2 = 0.5 * rho * (q2 / (cd * p[P_AO2_])) ** 2
     h0, rn, nn, al = p[P_H0_], p[P_RN_], p[P_NN_], p[P_ALEAK_]
@@ -224,22 +239,29 @@ def _ideal_guess_core(p, u, z):
     z[5] = PL2
     z[6] = Ps - f * dpo1
     z[7] = Ps - f * dpo1
+    z[8] = yd1
+    z[9] = yd2
 
 
 def _ideal_guess(p: np.ndarray, u: np.ndarray) -> np.ndarray:
     """Initial guess from the ideal model (Eqs. 1-6) and the orifice laws."""
-    z = np.empty(8)
+    z = np.empty(N_Z)
     _ideal_guess_core(p, u, z)
     return z
 
 
 # ---- the one equilibrium residual (Python static solve and compiled Newton)
-#: the unknowns of an equilibrium: ``z = (x, Ps, Pa1, Pa2, PL1, PL2, Pb1, Pb2)``
-N_Z = 8
-#: scales of the unknowns (solved as ``z / Z_SCALE ~ 1``): 1 mm, 1 MPa [m, Pa]
+#: the unknowns of an equilibrium: ``z = (x, Ps, Pa1, Pa2, PL1, PL2, Pb1, Pb2, yd1,
+#: yd2)``; the cylinders' speeds (a cylinder moves at constant speed in the steady
+#: state of its circuit) are pinned to 0 when no cylinder is connected
+N_Z = 10
+#: number of pressures among the unknowns (``Ps .. Pb2``)
+N_ZP = 7
+#: scales of the unknowns (solved as ``z / Z_SCALE ~ 1``): 1 mm, 1 MPa, 0.1 m/s
 X_SCALE = 1e-3
 P_SCALE = 1e6
-Z_SCALE = np.array([X_SCALE] + [P_SCALE] * (N_Z - 1))
+YD_SCALE = 0.1
+Z_SCALE = np.array([X_SCALE] + [P_SCALE] * N_ZP + [YD_SCALE] * 2)
 #: the spool force balance is scaled by ``A_e`` times this pressure [Pa]
 F_SCALE_PRESSURE = 1e5
 #: smallest flow scale of the continuity residuals [m^3/s] (guards ``Q_s = 0``)
@@ -254,8 +276,10 @@ def equilibrium_state(zs, y):
     entries stay."""
     y[m.S_X] = zs[0] * X_SCALE
     y[m.S_Z] = 0.0
-    for i in range(N_Z - 1):
+    for i in range(N_ZP):
         y[m.S_PS + i] = zs[1 + i] * P_SCALE
+    y[m.S_YD1] = zs[8] * YD_SCALE
+    y[m.S_YD2] = zs[9] * YD_SCALE
 
 
 @register_jitable
@@ -303,6 +327,10 @@ def equilibrium_residual(zs, p, u, friction_offset, y, dy, out, r):
     r[5] = dy[m.S_PL2] * p[m.P_VL] / beta / q_scale
     r[6] = dy[m.S_PB1] * (p[m.P_VB0] + p[m.P_AE1] * x) / beta / q_scale
     r[7] = dy[m.S_PB2] * (p[m.P_VB0] - p[m.P_AE2] * x) / beta / q_scale
+    # each cylinder's force balance over 0.1 MPa on its piston, or its speed pinned to 0
+    ac1, ac2 = p[m.P_AC1], p[m.P_AC2]
+    r[8] = dy[m.S_YD1] * p[m.P_MC1] / (ac1 * F_SCALE_PRESSURE) if ac1 > 0.0 else zs[8]
+    r[9] = dy[m.S_YD2] * p[m.P_MC2] / (ac2 * F_SCALE_PRESSURE) if ac2 > 0.0 else zs[9]
 
 
 def static_equilibrium(p: np.ndarray, u: np.ndarray, *, friction_offset: float = 0.0,
@@ -386,7 +414,7 @@ def held_bristle(p: np.ndarray, friction_offset: float) -> float:
     return -float(friction_offset) / sig0 if sig0 > 0.0 and p[m.P_ON_FRIC] else 0.0
 
 
-_Z_IDX = [0, 2, 3, 4, 5, 6, 7, 8]
+_Z_IDX = [0, 2, 3, 4, 5, 6, 7, 8, 13, 15]
 #: forward-difference step of the static solve's Jacobian, on the scaled unknowns [-]
 _FD_STEP = 1e-7
 
@@ -451,6 +479,6 @@ def solve_steady(design=None, *, phi_frac: float = 0.5, Qs: float | None = None,
     a2 = positive("A_L2", s.A_L if A_L2 is None else A_L2, "m^2")
     finite("friction_offset", friction_offset)
     p = m.build_params(d, effects, sizing=s, A_o1=A_o1, A_o2=A_o2)
-    u = np.array([qs, f, a1, a2, finite("Pc1", Pc1), finite("Pc2", Pc2)])
+    u = np.array([qs, f, a1, a2, finite("Pc1", Pc1), finite("Pc2", Pc2), 0.0, 0.0])
     y = static_equilibrium(p, u, friction_offset=friction_offset)
     return steady_from_state(p, u, y, friction_offset)

@@ -321,7 +321,7 @@ def operating_point(
         a2 = float(s.A_L if A_L2 is None else A_L2)
         for name, val in (("A_L1", a1), ("A_L2", a2)):
             in_range(name, val, 0.0, float("inf"), low_open=True, unit="m^2")
-        u = np.array([qs, f, a1, a2, pc1, pc2])
+        u = np.array([qs, f, a1, a2, pc1, pc2, 0.0, 0.0])
         y = static_equilibrium(p, u, friction_offset=off)
     return OperatingPoint(p=p, y=y, u=u, design=d, temperature=temp)
 

@@ -28,6 +28,8 @@ COMMANDS = (
     "design",
     "sensitivity",
     "optimize",
+    "compare",
+    "tolerance",
     "reproduce",
 )
 

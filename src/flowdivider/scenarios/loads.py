@@ -118,10 +118,12 @@ class LoadContext:
 
 @dataclass(frozen=True)
 class LoadSignals:
-    """A load's two model inputs for its branch: ``A_L`` [m^2] and ``Pc_cmd`` [Pa]."""
+    """A load's model inputs for its branch: ``A_L`` [m^2], ``Pc_cmd`` [Pa] and, for a
+    cylinder, its external force ``F`` [N] (0 for the other loads)."""
 
     A_L: Signal
     Pc_cmd: Signal
+    F: Signal = field(default_factory=lambda: Constant(0.0))
 
 
 class Load(ABC):

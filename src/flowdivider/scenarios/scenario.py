@@ -331,11 +331,12 @@ class Scenario:
 
     def _signals(self, d: ValveDesign, loads, qs: float, q1: float, q2: float,
                  rho: float | None = None):
-        """The six model inputs with each load sized for its branch flow [m^3/s] at the
-        run's density ``rho`` [kg/m^3]."""
+        """The eight model inputs (``model.INPUT_NAMES``) with each load sized for its
+        branch flow [m^3/s] at the run's density ``rho`` [kg/m^3]."""
         l1, l2 = (ld.signals(LoadContext(design=d, q_branch=q, rho=rho))
                   for ld, q in zip(loads, (q1, q2), strict=True))
-        return (Constant(qs), self.rotation(), l1.A_L, l2.A_L, l1.Pc_cmd, l2.Pc_cmd)
+        return (Constant(qs), self.rotation(), l1.A_L, l2.A_L, l1.Pc_cmd, l2.Pc_cmd,
+                l1.F, l2.F)
 
     # ------------------------------------------------------------------ build
     def prepare(self, design: ValveDesign | None = None, effects: m.Effects | None = None,

@@ -24,6 +24,8 @@ from flowdivider.model import (
     S_PS,
     S_V,
     S_X,
+    S_YD1,
+    S_YD2,
     U_PC1,
     U_PC2,
     check_params,
@@ -32,7 +34,15 @@ from flowdivider.simulation._jit import source_key, stamp, tag, tagged, valve_so
 from flowdivider.simulation._linalg import copy_to, lu_factor, lu_solve, max_abs, sum_squares
 from flowdivider.simulation._packing import as_rows
 from flowdivider.simulation.rodas4 import SQRT_EPS
-from flowdivider.steady import N_Z, P_SCALE, X_SCALE, equilibrium_residual, equilibrium_state
+from flowdivider.steady import (
+    N_Z,
+    N_ZP,
+    P_SCALE,
+    X_SCALE,
+    YD_SCALE,
+    equilibrium_residual,
+    equilibrium_state,
+)
 
 __all__ = ["equilibrium_fast", "equilibrium_fast_batch", "equilibrium_residual_compiled", "newton"]
 
@@ -51,8 +61,10 @@ def _start(y_guess, u, y, z):
     y[S_PC1] = u[U_PC1]
     y[S_PC2] = u[U_PC2]
     z[0] = y[S_X] / X_SCALE
-    for i in range(N_Z - 1):
+    for i in range(N_ZP):
         z[1 + i] = y[S_PS + i] / P_SCALE
+    z[8] = y[S_YD1] / YD_SCALE
+    z[9] = y[S_YD2] / YD_SCALE
 
 
 @register_jitable

@@ -14,7 +14,7 @@ from flowdivider import model as m
 from flowdivider.scenarios.signals import interp_inputs
 from flowdivider.simulation._jit import source_key, stamp, tag, tagged, valve_sources
 from flowdivider.simulation._linalg import copy_to
-from flowdivider.steady import N_Z, _ideal_guess_core
+from flowdivider.steady import N_Z, N_ZP, _ideal_guess_core
 
 __all__ = ["guesses_nb", "inputs_at", "outputs_series_nb"]
 
@@ -75,8 +75,10 @@ def _build(key: float):
         for i in range(n):
             _ideal_guess_core(P[i], U0[i], z)
             Y[i, m.S_X] = z[0]
-            for j in range(N_Z - 1):
+            for j in range(N_ZP):
                 Y[i, m.S_PS + j] = z[1 + j]
+            Y[i, m.S_YD1] = z[8]
+            Y[i, m.S_YD2] = z[9]
             Y[i, m.S_PC1] = U0[i, m.U_PC1]
             Y[i, m.S_PC2] = U0[i, m.U_PC2]
         return Y

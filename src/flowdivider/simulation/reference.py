@@ -66,6 +66,7 @@ def run_reference(y0: np.ndarray, p: np.ndarray, segs: Sequence[Segment], t_out:
     out = np.empty(m.N_OUTPUTS)
     u = np.empty(m.N_INPUTS)
     calls = [0]
+    idx = m.active_states(p)  # the inert cylinder states of plain loads held out
     for k, seg in enumerate(segs):
         last = k == len(segs) - 1
         mask = (t_out >= seg.t0) & ((t_out <= seg.t1) if last else (t_out < seg.t1))
@@ -76,16 +77,18 @@ def run_reference(y0: np.ndarray, p: np.ndarray, segs: Sequence[Segment], t_out:
             if calls[0] > max_nfev:
                 raise _WorkLimit(t)
             interp_inputs(t, T, U, u)
-            m.model_eval(yy, p, u, dy, out)
-            return dy.copy()
+            y[idx] = yy
+            m.model_eval(y, p, u, dy, out)
+            return dy[idx]
 
         te = t_out[mask]
         add_end = te.size == 0 or te[-1] < seg.t1
         if add_end:  # evaluate at the segment end too: the next segment starts there
             te = np.append(te, seg.t1)
         try:
-            sol = solve_ivp(fun, (seg.t0, seg.t1), y, method=method, t_eval=te, rtol=rtol,
-                            atol=atol, dense_output=False)
+            sol = solve_ivp(fun, (seg.t0, seg.t1), y[idx], method=method, t_eval=te,
+                            rtol=rtol, atol=np.broadcast_to(atol, y.shape)[idx],
+                            dense_output=False)
         except _WorkLimit as exc:
             raise SolverError(
                 f"the reference solver ({method}) gave up at t = {exc.args[0]:.6g} s in the "
@@ -106,6 +109,7 @@ def run_reference(y0: np.ndarray, p: np.ndarray, segs: Sequence[Segment], t_out:
         stats["nfev"] += sol.nfev
         stats["njev"] += sol.njev
         stats["nlu"] += sol.nlu
-        Y[mask] = (sol.y[:, :-1] if add_end else sol.y).T
-        y = sol.y[:, -1].copy()
+        Y[mask] = y  # the held-out states keep their values
+        Y[np.ix_(mask, idx)] = (sol.y[:, :-1] if add_end else sol.y).T
+        y[idx] = sol.y[:, -1]
     return Y, stats
