@@ -62,7 +62,6 @@ from flowdivider.errors import ParameterError
 from flowdivider.physics import stribeck_level
 from flowdivider.scenarios import rig_test, standard_test
 from flowdivider.simulation import simulate
-from flowdivider.steady import static_equilibrium
 
 UNSTABLE_SET = {"F_c": 0.0, "F_s": 0.0, "F_seal": 0.0, "L_lands": 1e-5, "V_b0": 3e-4, "dPt": 15e6,
                 "PoPt": 0.6, "h_g": 0.5e-3}
@@ -386,13 +385,15 @@ def test_linearize_state_at_the_design_point_is_linearize():
     """The standard test's initial point (``Scenario.prepare``, then the static
     equilibrium of that prepared problem) is the design point: the linearisation of
     that given state is ``linearize(design)``.  Same equations and the same
-    equilibrium solver, only ``p`` and ``u`` are assembled by the scenario (load
-    orifices ``A_L * Qs/Qs_nom``): equal up to rounding, so 1e-12 relative (the
-    difference Jacobian's own error, ~1e-10, does not enter: it is the same on both
-    sides)."""
+    equilibrium solver (the analysis' compiled Newton, ``linearization.equilibrium``),
+    only ``p`` and ``u`` are assembled by the scenario (load orifices ``A_L *
+    Qs/Qs_nom``): equal up to rounding, so 1e-12 relative (the difference Jacobian's own
+    error, ~1e-10, does not enter: it is the same on both sides)."""
+    from flowdivider.analysis.linearization import equilibrium
+
     d = ValveDesign.paper_optimum()
     prep = standard_test().prepare(d)
-    y = static_equilibrium(prep.p, prep.u0)
+    y = equilibrium(prep.p, prep.u0)
     lin = linearize_state(prep.p, y, prep.u0, design=prep.design)
     ref = linearize(d)
     np.testing.assert_allclose(lin.y0 / m.STATE_SCALE, ref.y0 / m.STATE_SCALE, rtol=1e-12,

@@ -134,9 +134,14 @@ class SteadyOperatingPoint:
 
 
 def loads_at_pressure(p: np.ndarray, qs: float, phi_frac: float, PL: float,
-                      Pc1: float = 0.0, Pc2: float = 0.0) -> tuple[np.ndarray, np.ndarray]:
+                      Pc1: float = 0.0, Pc2: float = 0.0, *, solve=None
+                      ) -> tuple[np.ndarray, np.ndarray]:
     """Inputs ``u`` whose load orifices put both loads at ``PL`` [Pa] in the friction-free
     equilibrium, and that equilibrium ``y``.
+
+    ``solve(p, u, guess=...)`` is the static solver (default
+    :func:`flowdivider.steady.static_equilibrium`; the analysis passes the compiled
+    Newton on the same residual, :func:`flowdivider.analysis.linearization.equilibrium`).
 
     ``A_Li = Q_Li / (Cd sqrt(2 (PL - Pc_i) / rho))`` (Eq. 1 inverted, ``rho`` of ``p``: the
     run's temperature) on the flows the valve delivers, iterated from Eq. 6's flows (the
@@ -149,7 +154,7 @@ def loads_at_pressure(p: np.ndarray, qs: float, phi_frac: float, PL: float,
     y = None
     for _ in range(8):
         u = np.array([qs, phi_frac, flows[0] / cd1, flows[1] / cd2, Pc1, Pc2, 0.0, 0.0])
-        y = static_equilibrium(p, u, guess=y)
+        y = (solve or static_equilibrium)(p, u, guess=y)
         out = m.outputs(y, p, u)
         flows = (float(out[m.O_QL1]), float(out[m.O_QL2]))
         if max(abs(y[m.S_PL1] / PL - 1.0), abs(y[m.S_PL2] / PL - 1.0)) < 1e-8:

@@ -251,6 +251,34 @@ class OperatingPoint:
         return linearize_state(self.p, self.y, self.u, design=self.design, **options)
 
 
+def equilibrium(p: np.ndarray, u: np.ndarray, *, guess: np.ndarray | None = None,
+                friction_offset: float = 0.0) -> np.ndarray:
+    """The static equilibrium ``y`` of :func:`flowdivider.steady.static_equilibrium`,
+    solved by the compiled damped Newton on the same residual
+    (:func:`flowdivider.simulation.fast.equilibrium_fast`: about 50 us instead of 2 ms
+    of MINPACK on the Python model), from ``guess`` or the ideal-model guess; MINPACK
+    when the Newton does not converge or a friction force is held (the Newton solves the
+    frictionless balance only).  Both stop at scaled residuals below 1e-9
+    (``tests/test_fast_core.py``: states agree to ~1e-8 relative)."""
+    from flowdivider.simulation.fast import equilibrium_fast
+    from flowdivider.steady import N_ZP, _ideal_guess, static_equilibrium
+
+    if friction_offset == 0.0:
+        if guess is None:
+            z = _ideal_guess(p, u)
+            guess = np.zeros(m.N_STATES)
+            guess[m.S_X] = z[0]
+            guess[m.S_PS:m.S_PB2 + 1] = z[1:1 + N_ZP]
+            guess[m.S_YD1], guess[m.S_YD2] = z[-2], z[-1]
+        y, ok = equilibrium_fast(guess, p, u)
+        if ok:
+            y[m.S_V] = 0.0
+            y[m.S_Z] = 0.0  # no held force: the bristle at rest
+            y[m.S_PC1], y[m.S_PC2] = u[m.U_PC1], u[m.U_PC2]
+            return y
+    return static_equilibrium(p, u, friction_offset=friction_offset, guess=guess)
+
+
 def operating_point(
     design: ValveDesign | None = None,
     *,
@@ -296,7 +324,6 @@ def operating_point(
         stick band); the bristle ``z`` holds it (:func:`flowdivider.steady.held_bristle`).
     """
     from flowdivider.sizing import size_design
-    from flowdivider.steady import static_equilibrium
 
     d = design or ValveDesign.paper_optimum()
     eff = effects or m.Effects()
@@ -313,16 +340,16 @@ def operating_point(
         # this ratio, flow and oil temperature (one static solve at 50:50)
         from flowdivider.deadband import loads_at_pressure
 
-        u, y = loads_at_pressure(p, qs, f, d.PL_nom, pc1, pc2)
+        u, y = loads_at_pressure(p, qs, f, d.PL_nom, pc1, pc2, solve=equilibrium)
         if off != 0.0:
-            y = static_equilibrium(p, u, friction_offset=off, guess=y)
+            y = equilibrium(p, u, friction_offset=off, guess=y)
     else:
         a1 = float(s.A_L if A_L1 is None else A_L1)
         a2 = float(s.A_L if A_L2 is None else A_L2)
         for name, val in (("A_L1", a1), ("A_L2", a2)):
             in_range(name, val, 0.0, float("inf"), low_open=True, unit="m^2")
         u = np.array([qs, f, a1, a2, pc1, pc2, 0.0, 0.0])
-        y = static_equilibrium(p, u, friction_offset=off)
+        y = equilibrium(p, u, friction_offset=off)
     return OperatingPoint(p=p, y=y, u=u, design=d, temperature=temp)
 
 
@@ -446,7 +473,12 @@ def linearize_state(
     rs = in_range("rel_step", rel_step, 0.0, 1e-2, low_open=True)
     p, y0, u = _state_arrays(p, y, u)
     p_lin = jacobian_params(p, mode)
-    A_full = numerical_jacobian(lambda yy: m.rhs(yy, p_lin, u), y0, rs * m.STATE_SCALE)
+    # the compiled model_eval (the same equations; equal to the Python one to round-off,
+    # tests/test_fast_core.py): 32 evaluations in ~0.1 ms instead of ~1 ms
+    from flowdivider.simulation.fast import rhs_compiled
+
+    A_full = numerical_jacobian(lambda yy: rhs_compiled(yy, p_lin, u), y0,
+                                rs * m.STATE_SCALE)
     bristle = keeps_bristle(p, mode)
     idx = list(_LIN_IDX if bristle else _LIN_IDX[:-1])
     A = A_full[np.ix_(idx, idx)].copy()

@@ -228,6 +228,50 @@ class StabilityResult:
         })
 
 
+@dataclass(frozen=True)
+class ModalStability:
+    """The eigenvalue verdict alone (:func:`modal_stability`): ``stable`` when every
+    ``Re lambda < -tol`` [1/s]; ``damping`` the modes (:class:`Damping`)."""
+
+    damping: Damping
+    stable: bool
+    tol: float
+    linearization: Linearization
+
+    @property
+    def eigenvalues(self) -> np.ndarray:
+        return self.damping.poles
+
+    @property
+    def damping_ratios(self) -> np.ndarray:
+        return self.damping.damping_ratios
+
+
+def modal_stability(design: ValveDesign | Linearization | None = None, *,
+                    tol: float | None = None, **linearize_kwargs) -> ModalStability:
+    """The eigenvalues of :func:`stability` and their verdict, without the Routh array.
+
+    The optimiser's stability objective needs only these: the exact (rational)
+    Routh-Hurwitz array of :func:`stability` costs about 2 ms, ten times the
+    linearisation.  Same arguments as :func:`stability`.
+    """
+    if isinstance(design, Linearization):
+        if linearize_kwargs:
+            raise ParameterError("give either a Linearization or linearize() options, "
+                                 f"not both (got {', '.join(linearize_kwargs)})")
+        lin = design
+    else:
+        lin = linearize(design, **linearize_kwargs)
+    ev = np.linalg.eigvals(lin.scaled_dynamics())
+    if not np.all(np.isfinite(ev)):
+        raise SolverError("the eigenvalues of the linearised model are not finite")
+    dm = damp(ev)
+    rho = float(np.max(np.abs(ev)))
+    t = 1e-9 * rho if tol is None else in_range("tol", tol, 0.0, math.inf)
+    return ModalStability(damping=dm, stable=bool(dm.spectral_abscissa < -t), tol=float(t),
+                          linearization=lin)
+
+
 def stability(
     design: ValveDesign | Linearization | None = None,
     *,
@@ -261,22 +305,9 @@ def stability(
     -------
     StabilityResult
     """
-    if isinstance(design, Linearization):
-        if linearize_kwargs:
-            raise ParameterError("give either a Linearization or linearize() options, "
-                                 f"not both (got {', '.join(linearize_kwargs)})")
-        lin = design
-    else:
-        lin = linearize(design, **linearize_kwargs)
-    As = lin.scaled_dynamics()
-    ev = np.linalg.eigvals(As)
-    if not np.all(np.isfinite(ev)):
-        raise SolverError("the eigenvalues of the linearised model are not finite")
-    dm = damp(ev)
-    rho = float(np.max(np.abs(ev)))
-    t = 1e-9 * rho if tol is None else in_range("tol", tol, 0.0, math.inf)
-    stable = bool(dm.spectral_abscissa < -t)
-    cp = characteristic_polynomial(As)
+    md = modal_stability(design, tol=tol, **linearize_kwargs)
+    lin, dm, t, stable = md.linearization, md.damping, md.tol, md.stable
+    cp = characteristic_polynomial(lin.scaled_dynamics())
     rh = routh_hurwitz(cp.exact)
     return StabilityResult(
         eigenvalues=dm.poles, damping_ratios=dm.damping_ratios,
@@ -291,7 +322,7 @@ def stability(
 
 __all__ = [
     "FRICTION_CHOICES", "FRICTION_MODES", "LIN_STATES", "LIN_STATES_SLIDING", "N_LIN",
-    "CharPoly", "Damping", "Linearization",
+    "CharPoly", "Damping", "Linearization", "ModalStability", "modal_stability",
     "OperatingPoint", "OscillationResult", "RouthResult", "StabilityMap",
     "StabilityResult", "characteristic_polynomial", "damp", "detect_oscillation",
     "eigen_summary", "linearize", "linearize_state", "load_orifice_areas",

@@ -94,7 +94,7 @@ def evaluate_design(design: ValveDesign, scenario=None, backend: str = "fast",
     (:mod:`flowdivider.analysis.friction_linear`).
     """
     from flowdivider.analysis.linearization import check_temperature
-    from flowdivider.analysis.stability import stability
+    from flowdivider.analysis.stability import modal_stability
     from flowdivider.scenarios.scenario import standard_test
     from flowdivider.simulation import simulate
 
@@ -103,7 +103,7 @@ def evaluate_design(design: ValveDesign, scenario=None, backend: str = "fast",
         sc = sc.with_options(temperature=check_temperature(temperature))
     try:
         res = simulate(design, sc, backend=backend)
-        st = stability(design, temperature=sc.temperature)
+        st = modal_stability(design, temperature=sc.temperature)
     except (FlowDividerError, ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
         return DesignEvaluation(ok=False, message=f"{type(exc).__name__}: {exc}")
     m = res.metrics
