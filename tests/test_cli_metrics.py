@@ -278,3 +278,26 @@ def test_a_spool_speed_column_adds_the_at_rest_check(tmp_path, capsys, v_end, ok
         rc, out, _ = run(capsys, "metrics", write(tmp_path / "no_v.csv", t, q1, q2),
                          "--step-time", "0.4", "--json")
         assert rc == 0 and json.loads(out)["steady"] is True
+
+
+def test_several_files_plot_one_line_per_recording_with_the_mean(tmp_path, capsys):
+    # issue 13 part 3: repeats of one test keep their meaning (mean and spread) and the
+    # figure shows each recording, labelled by its file name, with the mean.  matplotlib's
+    # SVG keeps every text (title, legend labels) as a comment.
+    files = [write(tmp_path / f"r{i}.csv", *response(s)) for i, s in enumerate((0.9, 1.0, 1.2))]
+    svg = tmp_path / "rep.svg"
+    rc, out, err = run(capsys, "metrics", *files, "--step-time", "0.4", "--plot", str(svg))
+    assert rc == 0, err
+    text = svg.read_text()
+    for name in ("r0.csv", "r1.csv", "r2.csv"):  # one legend entry per file, by name
+        assert f"<!-- {name} -->" in text, name
+    assert "<!-- mean $Q_{L1}$ -->" in text and "<!-- mean $Q_{L2}$ -->" in text
+    assert "3 recordings superimposed" in text
+
+
+def test_recordings_of_the_same_file_name_are_labelled_by_path():
+    from flowdivider.plots.metrics_plots import recording_labels
+
+    assert recording_labels(["a/run.csv", "b/run.csv", "c/other.csv"]) == [
+        "a/run.csv", "b/run.csv", "other.csv"]
+    assert recording_labels(["_x.csv"]) == [" _x.csv"]  # "_" would hide it in a legend

@@ -101,6 +101,21 @@ def has_unit(text: str) -> bool:
     return False
 
 
+def is_quantity(text: str) -> bool:
+    """True when ``text`` is a number with a unit pint knows, of any dimension
+    (``"10bar"``, ``"13.3 mm"``); False for a bare number or garbage (``"abc"``,
+    ``"10 furlongs/fortnight^3x"``).  Tells a unit of the wrong dimension from text that
+    is not a quantity at all, for messages."""
+    m = _NUMBER_UNIT.match(str(text))
+    if m is None or not m.group(2):
+        return False
+    try:
+        registry().Unit(m.group(2))
+    except Exception:  # pint raises several kinds for unparsable or unknown units
+        return False
+    return True
+
+
 def parse_quantity(text: str, dimension: str, name: str) -> float:
     """A number with an optional unit, as a float in SI units.
 

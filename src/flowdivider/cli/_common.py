@@ -97,6 +97,31 @@ def fraction_closed(text: str) -> float:
     return v
 
 
+def fraction(name: str | None = None, *, low_open: bool = True, high_open: bool = True):
+    """argparse ``type=`` factory: a fraction in ``[0, 1]`` (each end open or closed), as
+    a bare number (``0.5``) or a percentage (``50%``, ``50 percent``; pint's
+    dimensionless units), returned as the fraction.  ``name`` (the library's name of
+    the quantity, e.g. ``"phi_frac"``) is added to the range message.
+
+    Example: ``--phi-frac`` takes ``0.35`` or ``35%``; ``--phi-frac 13mm`` is refused
+    naming the expected dimension, ``--phi-frac 150%`` naming the accepted range.
+    """
+    dimensionless = quantity("dimensionless")
+    rng = f"{'(' if low_open else '['}0, 1{')' if high_open else ']'}"
+    what = f"{name} = " if name else ""
+
+    def parse(text: str) -> float:
+        v = dimensionless(text)
+        if (v <= 0.0 if low_open else v < 0.0) or (v >= 1.0 if high_open else v > 1.0):
+            raise argparse.ArgumentTypeError(
+                f"{what}{text!r} is outside the accepted range {rng} (a fraction, or a "
+                f"percentage such as 50%)")
+        return v
+
+    parse.__name__ = "fraction"
+    return parse
+
+
 def add_design_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--design", metavar="FILE", help="design TOML file (default: paper Table 3)")
     p.add_argument("--set", metavar="NAME=VALUE", action="append", default=[],
@@ -172,12 +197,14 @@ __all__ = [
     "check_paths",
     "emit",
     "finite_float",
+    "fraction",
     "fraction_closed",
     "jsonable",
     "load_design",
     "positive_float",
     "positive_int",
     "print_error",
+    "quantity",
     "table",
     "write_json",
 ]

@@ -11,8 +11,7 @@ import argparse
 
 from flowdivider.analysis.metrics import METRIC_KEYS
 from flowdivider.cli._common import (
-    finite_float,
-    fraction_closed,
+    fraction,
     positive_float,
     positive_int,
     quantity,
@@ -46,8 +45,10 @@ def register(sub, parents) -> None:
     p.add_argument("--t-cum", type=quantity("time", positive=True), default=0.2, metavar="S",
                    help="test time t_cum of Eqs. 10-13 [s] (default 0.2)")
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--phi-frac", type=fraction_closed, default=0.5, metavar="F",
-                   help="spool angle phi/phi0 for the desired ratio, Eq. 6 (default 0.5)")
+    g.add_argument("--phi-frac", type=fraction("phi_frac", low_open=False, high_open=False),
+                   default=0.5, metavar="F",
+                   help="spool angle phi/phi0 for the desired ratio, Eq. 6, in [0, 1] or "
+                        "a percentage (35%%) (default 0.5)")
     g.add_argument("--flow-ratio", type=positive_float, metavar="R",
                    help="desired Q_L1/Q_L2 instead of --phi-frac")
     p.add_argument("--cda-ratio", type=positive_float, default=1.0, metavar="K",
@@ -58,10 +59,11 @@ def register(sub, parents) -> None:
     p.add_argument("--unit", default="m3/s", metavar="U",
                    help="flow unit of the file and of --qs: m3/s, L/min, L/s, cm3/s, gpm "
                         "(default m3/s)")
-    p.add_argument("--band", type=finite_float, default=0.005, metavar="B",
-                   help="settling band as a fraction of Q_s, in (0, 1) (default 0.005)")
-    p.add_argument("--ss-window", type=positive_float, metavar="W",
-                   help="steady-state window at the end of the record [s] (default: "
+    p.add_argument("--band", type=quantity("dimensionless"), default=0.005, metavar="B",
+                   help="settling band as a fraction of Q_s, in (0, 1), or a percentage "
+                        "(0.5%%) (default 0.005)")
+    p.add_argument("--ss-window", type=quantity("time", positive=True), metavar="W",
+                   help="steady-state window at the end of the record [s, or 50ms] (default: "
                         "10 %% of the post-step record, at most 0.05 s)")
     p.add_argument("--allow-unsteady", action="store_true",
                    help="report the metrics (steady=false) when a record does not settle "

@@ -53,7 +53,9 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
     p.add_argument("--params", metavar="NAMES", default="r,b,dPt,PoPt,Fo",
                    help="comma-separated parameters to optimise (default: Table 2's)")
     p.add_argument("--bounds", action="append", default=[], metavar="NAME=LO:HI",
-                   help="override the default bounds (SI); repeatable")
+                   help="override the default bounds: SI, or each bound with a unit of "
+                        "the parameter's dimension (r=10mm:20mm, dPt=5bar:1.2MPa); "
+                        "repeatable")
     p.add_argument("--goal", action="append", default=[], metavar="OBJ=VALUE",
                    help="goal F*: steady_state_error [%%], dynamic_error [m^3], "
                         "pressure_loss [Pa]")
@@ -72,6 +74,62 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
                    help="progress on stderr (default on)")
     add_design_args(p)
     p.set_defaults(func=run, on_interrupt=interrupt_message)
+
+
+def bounds_in_si(items: list[str]) -> tuple[list[str], dict[str, str]]:
+    """``--bounds NAME=LO:HI`` items with each bound that carries a unit converted to SI
+    (:func:`flowdivider.units.parse_quantity` with the dimension of the parameter's
+    unit), and a map converted item -> item as typed (to put the user's words back into
+    a message).  A unit of the wrong dimension is refused naming the bound and the
+    expected dimension; anything else is left to ``parse_bounds`` to judge."""
+    from flowdivider.design import ValveDesign
+    from flowdivider.errors import ParameterError
+    from flowdivider.units import DIMENSIONS, METADATA_DIMENSIONS, has_unit, is_quantity
+
+    info = ValveDesign.field_info()
+    out: list[str] = []
+    typed: dict[str, str] = {}
+    for item in items:
+        name, sep, rng = item.partition("=")
+        lo, sep2, hi = rng.partition(":")
+        dim = METADATA_DIMENSIONS.get(info[name]["unit"]) if name in info else None
+        if not (sep and sep2 and dim) or not (has_unit(lo) or has_unit(hi)):
+            out.append(item)
+            continue
+        for v in (lo, hi):
+            if has_unit(v) and not is_quantity(v):
+                _, _, examples, noun = DIMENSIONS[dim]
+                raise ParameterError(f"--bounds {item!r}: LOW and HIGH must be numbers, "
+                                     f"SI or with a unit ({name} is {noun}: {examples})")
+        vals = [_si(v, dim, f"--bounds {name} {which}")
+                for v, which in ((lo, "LOW"), (hi, "HIGH"))]
+        si = f"{name}={vals[0]}:{vals[1]}"
+        out.append(si)
+        typed[si] = item
+    return out, typed
+
+
+def _si(text: str, dimension: str, label: str) -> str:
+    """One bound as SI text (``repr``, exact), unchanged when it is a bare number."""
+    from flowdivider.units import has_unit, parse_quantity
+
+    return repr(parse_quantity(text, dimension, label)) if has_unit(text) else text
+
+
+def _parse_bounds(items: list[str], names: tuple[str, ...]) -> dict[str, tuple]:
+    """``parse_bounds`` of the items in SI (:func:`bounds_in_si`); its messages name
+    each item as it was typed."""
+    from flowdivider.errors import ParameterError
+    from flowdivider.studies.valve_optimization import parse_bounds
+
+    si, typed = bounds_in_si(items)
+    try:
+        return parse_bounds(si, names)
+    except ParameterError as e:
+        msg = str(e)
+        for conv, orig in typed.items():
+            msg = msg.replace(repr(conv), repr(orig))
+        raise ParameterError(msg) from None
 
 
 def _pairs(items: list[str], what: str) -> dict[str, float]:
@@ -94,7 +152,7 @@ def run(args: argparse.Namespace) -> tuple[dict, str]:
     from flowdivider.optimize.checks import cap_workers
     from flowdivider.scenarios.scenario import SCENARIO_NAMES
     from flowdivider.simulation import BACKENDS
-    from flowdivider.studies.valve_optimization import ALGORITHMS, check_box, parse_bounds
+    from flowdivider.studies.valve_optimization import ALGORITHMS, check_box
 
     if args.algorithm not in ALGORITHMS:
         raise ParameterError(f"--algorithm {args.algorithm!r} is not one of "
@@ -120,7 +178,7 @@ def run(args: argparse.Namespace) -> tuple[dict, str]:
     unknown = [n for n in names if n not in base.names()]
     if unknown:
         raise ParameterError(f"--params: unknown parameter name(s) {', '.join(unknown)}")
-    bounds = parse_bounds(args.bounds, names)
+    bounds = _parse_bounds(args.bounds, names)
     check_box(names, bounds, base)  # before any work (and before the lock)
     _check_numbers(args)
     workers = args.workers if args.scheduler else cap_workers(args.workers)

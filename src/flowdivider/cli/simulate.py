@@ -7,7 +7,7 @@ from pathlib import Path
 
 from flowdivider.cli._common import (
     add_design_args,
-    finite_float,
+    fraction,
     load_design,
     quantity,
     write_json,
@@ -22,10 +22,11 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
     p.add_argument("--scenario", default="standard", metavar="NAME",
                    help="standard (paper Sec. 4), rig (Sec. 5), ratio-step (Fig. 13)")
     add_design_args(p)
-    p.add_argument("--phi-frac", type=finite_float, metavar="F",
-                   help="spool angle phi/phi0 before the disturbance, in (0, 1)")
-    p.add_argument("--phi-frac-after", type=finite_float, metavar="F",
-                   help="ratio-step: spool angle after the rotation, in (0, 1)")
+    p.add_argument("--phi-frac", type=fraction("phi_frac"), metavar="F",
+                   help="spool angle phi/phi0 before the disturbance, in (0, 1) (or a "
+                        "percentage: 35%%)")
+    p.add_argument("--phi-frac-after", type=fraction("phi_frac_after"), metavar="F",
+                   help="ratio-step: spool angle after the rotation, in (0, 1) (or 35%%)")
     p.add_argument("--qs", type=quantity("flow", positive=True), metavar="Q",
                    help="source flow [m^3/s, or with a unit: 60L/min]")
     p.add_argument("--dp-fixed", type=quantity("pressure", positive=True), metavar="PA",

@@ -29,7 +29,7 @@ from pathlib import Path
 from flowdivider.cli._common import (
     add_design_args,
     check_output_dir,
-    finite_float,
+    fraction,
     load_design,
     positive_float,
     quantity,
@@ -53,8 +53,9 @@ def register(subparsers, parents) -> None:
                     "eigenvalues (damping ratios, time constants) and the Routh-Hurwitz "
                     "verdict on the characteristic polynomial (paper Sec. 4).")
     add_design_args(p)
-    p.add_argument("--phi-frac", type=finite_float, default=0.5, metavar="F",
-                   help="spool angle phi/phi0, in (0, 1) (default 0.5)")
+    p.add_argument("--phi-frac", type=fraction("phi_frac"), default=0.5, metavar="F",
+                   help="spool angle phi/phi0, in (0, 1), or a percentage (35%%) "
+                        "(default 0.5)")
     p.add_argument("--qs", type=quantity("flow", positive=True), default=None, metavar="Q",
                    help="source flow [m^3/s] (default: the design's nominal flow)")
     p.add_argument("--temperature", type=quantity("temperature"), default=40.0, metavar="C",

@@ -78,11 +78,23 @@ def plot_error_shading(t, q_l1, q_l2, metrics, path) -> Path:
     return save_figure(fig, path)
 
 
+def recording_labels(sources) -> list[str]:
+    """One legend label per recording: its file name, or the path as given where two
+    recordings share a file name (``a/run.csv``, ``b/run.csv``)."""
+    names = [Path(str(src)).name or str(src) for src in sources]
+    labels = [str(src) if names.count(n) > 1 else n
+              for n, src in zip(names, sources, strict=True)]
+    # matplotlib hides a legend label that starts with "_"
+    return [" " + lab if lab.startswith("_") else lab for lab in labels]
+
+
 def plot_repeatability(rep, path) -> Path:
     """The paper's Figs. 11-12: superimposed recordings and their spread.
 
-    Top: every recording's ``Q_L1``, ``Q_L2`` (thin) with the pointwise mean and a
-    mean +- one standard deviation band.  Bottom: the standard deviation against time.
+    Top: every recording's ``Q_L1`` (solid) and ``Q_L2`` (dashed), one colour per
+    recording labelled by its file name (:func:`recording_labels`), with the pointwise
+    mean (thin black, on top) and a mean +- one standard deviation band.  Bottom: the
+    standard deviation against time.
 
     Parameters
     ----------
@@ -97,19 +109,24 @@ def plot_repeatability(rep, path) -> Path:
     """
     fig, (ax, ax2) = _figure(2, 6.5)
     t = rep.t
-    for c, q, mean, std, b in (("C0", rep.QL1, rep.QL1_mean, rep.QL1_std, "1"),
-                               ("C1", rep.QL2, rep.QL2_mean, rep.QL2_std, "2")):
-        for row in np.atleast_2d(q):
-            ax.plot(t, row / LPM, color=c, lw=0.6, alpha=0.5)
-        ax.plot(t, mean / LPM, color=c, lw=1.8, label=f"mean $Q_{{L{b}}}$")
-        ax.fill_between(t, (mean - std) / LPM, (mean + std) / LPM, color=c, alpha=0.25,
-                        lw=0, label=f"$Q_{{L{b}}}$ mean $\\pm$ std")
-        ax2.plot(t, std / LPM, color=c, lw=1.2, label=f"std $Q_{{L{b}}}$")
+    labels = recording_labels(rep.sources)
+    q1, q2 = np.atleast_2d(rep.QL1), np.atleast_2d(rep.QL2)
+    for i, lab in enumerate(labels):
+        c = f"C{i % 10}"
+        ax.plot(t, q1[i] / LPM, color=c, lw=1.4, alpha=0.85, label=lab)
+        ax.plot(t, q2[i] / LPM, color=c, lw=1.4, alpha=0.85, ls="--")
+    for mean, std, ls, b in ((rep.QL1_mean, rep.QL1_std, "-", "1"),
+                             (rep.QL2_mean, rep.QL2_std, "--", "2")):
+        ax.plot(t, mean / LPM, color="k", lw=1.0, ls=ls, label=f"mean $Q_{{L{b}}}$")
+        ax.fill_between(t, (mean - std) / LPM, (mean + std) / LPM, color="0.5", alpha=0.3,
+                        lw=0, label="mean $\\pm$ std" if b == "1" else None)
+        ax2.plot(t, std / LPM, color="k", lw=1.2, ls=ls, label=f"std $Q_{{L{b}}}$")
     if rep.step_time is not None:
         for a in (ax, ax2):
-            a.axvline(rep.step_time, color="k", lw=0.8, ls="--")
+            a.axvline(rep.step_time, color="k", lw=0.8, ls=":")
     ax.set_ylabel("load flow [L/min]")
-    ax.set_title(f"{len(rep.sources)} recordings superimposed", fontsize=9)
+    ax.set_title(f"{len(rep.sources)} recordings superimposed ($Q_{{L1}}$ solid, "
+                 "$Q_{L2}$ dashed)", fontsize=9)
     ax.legend(fontsize=7, ncol=2)
     ax2.set_xlabel("time [s]")
     ax2.set_ylabel("standard deviation [L/min]")
@@ -119,4 +136,4 @@ def plot_repeatability(rep, path) -> Path:
     return save_figure(fig, path)
 
 
-__all__ = ["plot_error_shading", "plot_repeatability"]
+__all__ = ["plot_error_shading", "plot_repeatability", "recording_labels"]

@@ -41,8 +41,11 @@ from __future__ import annotations
 
 import itertools
 import math
+import sys
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import TextIO
 
 import numpy as np
 
@@ -363,13 +366,17 @@ def _local_minima(pts: list[tuple[np.ndarray, float]], grid: dict, params: Seque
 
 
 def _multistart(fun: Callable[[np.ndarray], np.ndarray], starts: Sequence, lo: np.ndarray,
-                hi: np.ndarray, max_nfev: int):
+                hi: np.ndarray, max_nfev: int,
+                on_start: Callable[[int], None] | None = None):
     """``least_squares`` (trust-region reflective, bounded) from each ``(x, cost)`` of
-    ``starts``; returns the best solution, its start and the start's grid cost."""
+    ``starts``; returns the best solution, its start and the start's grid cost.
+    ``on_start(k)`` is told before the ``k``-th search (from 1), for progress."""
     from scipy.optimize import least_squares
 
     best = None
-    for xs, cs in starts:
+    for k, (xs, cs) in enumerate(starts, start=1):
+        if on_start:
+            on_start(k)
         # a start on a bound freezes trust-region-reflective's scaled step there: start
         # 0.1 % of the span inside
         xs = np.clip(xs, lo + 1e-3 * (hi - lo), hi - 1e-3 * (hi - lo))
@@ -379,6 +386,97 @@ def _multistart(fun: Callable[[np.ndarray], np.ndarray], starts: Sequence, lo: n
             best = (trial, xs, cs)
     assert best is not None
     return best
+
+
+class ProgressLine:
+    """The calibration's progress: one updating line on a terminal, sparse lines elsewhere.
+
+    :meth:`update` is called once per residual evaluation (dozens a second).  When
+    ``stream`` (default ``sys.stderr``) is a terminal and ``live`` is not False, the
+    line is rewritten in place there (carriage return, at most every
+    :attr:`tty_interval` s); ``sink`` then gets only the final line.  Otherwise ``sink``
+    gets a line at the first evaluation and then at most one every :attr:`interval` s.
+    :meth:`close` clears the live line and sends the final one (evaluations, best cost,
+    elapsed time) to ``sink``.
+
+    Parameters
+    ----------
+    sink : callable
+        Receives whole lines (the caller's logger, e.g. ``flowdivider reproduce``'s).
+    stream : text stream, optional
+        Where the live line goes (default ``sys.stderr``; never stdout, which
+        ``--json`` owns).
+    live : bool, optional
+        Force the live line on or off (default: when ``stream`` is a terminal).
+    interval, tty_interval : float
+        Least seconds between two lines to ``sink`` / two redraws of the live line.
+    clock : callable
+        Seconds, monotonic (a test's fake clock).
+    """
+
+    def __init__(self, sink: Callable[[str], None], stream: TextIO | None = None, *,
+                 live: bool | None = None, interval: float = 10.0,
+                 tty_interval: float = 0.1,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self.sink = sink
+        self.stream = stream if stream is not None else sys.stderr
+        isatty = getattr(self.stream, "isatty", None)
+        self.live = bool(isatty and isatty()) if live is None else bool(live)
+        self.interval, self.tty_interval = float(interval), float(tty_interval)
+        self.clock = clock
+        self.t0 = clock()
+        self.evaluations = 0
+        self.failed = 0
+        self.best = math.inf
+        self.stage = ""
+        self._last = -math.inf
+        self._width = 0
+
+    def set_stage(self, stage: str) -> None:
+        """What the evaluations are for (``"grid 30 points"``, ``"search 2/4"``)."""
+        self.stage = stage
+
+    def update(self, cost: float | None) -> None:
+        """Count one evaluation (``cost`` None: the model could not run the point)."""
+        self.evaluations += 1
+        if cost is None:
+            self.failed += 1
+        elif cost < self.best:
+            self.best = cost
+        now = self.clock()
+        wait = self.tty_interval if self.live else self.interval
+        if self.evaluations > 1 and now - self._last < wait:
+            return
+        self._last = now
+        text = self._text(now)
+        if self.live:
+            self.stream.write("\r" + text.ljust(self._width))
+            self.stream.flush()
+            self._width = max(self._width, len(text))
+        else:
+            self.sink(text)
+
+    def close(self, done: bool = True) -> None:
+        """Clear the live line; with ``done`` (the fit finished) the final line to
+        ``sink`` (not after an interruption or a failure: the caller says what
+        happened)."""
+        if self.live and self._width:
+            self.stream.write("\r" + " " * self._width + "\r")
+            self.stream.flush()
+            self._width = 0
+        if done:
+            self.sink(self._text(self.clock(), final=True))
+
+    def _text(self, now: float, final: bool = False) -> str:
+        parts = [f"{self.evaluations} evaluation" + ("s" if self.evaluations != 1 else "")]
+        if self.stage and not final:
+            parts[0] += f" ({self.stage})"
+        if self.failed:
+            parts.append(f"{self.failed} failed")
+        if math.isfinite(self.best):
+            parts.append(f"best cost {self.best:.4g}")
+        parts.append(f"{now - self.t0:.0f} s")
+        return "calibration: " + ", ".join(parts) + (", done" if final else "")
 
 
 def calibrate(rows: Sequence[RigRow] = TABLE4 + TABLE5, holdout: Sequence[int] = (4,), *,
@@ -415,7 +513,8 @@ def calibrate(rows: Sequence[RigRow] = TABLE4 + TABLE5, holdout: Sequence[int] =
         Most local least-squares searches, one from each of the cheapest local minima
         of the grid.
     progress : callable, optional
-        Receives one line per evaluation.
+        Receives progress lines (:class:`ProgressLine`): sparse ones, or on a terminal
+        only the final one while one updating line on stderr shows the evaluations.
 
     Returns
     -------
@@ -429,6 +528,7 @@ def calibrate(rows: Sequence[RigRow] = TABLE4 + TABLE5, holdout: Sequence[int] =
     lo = np.array([BOUNDS[p][0] for p in params])
     hi = np.array([BOUNDS[p][1] for p in params])
     count = [0]
+    line = ProgressLine(progress) if progress else None
 
     def fun(x: np.ndarray) -> np.ndarray:
         count[0] += 1
@@ -438,14 +538,30 @@ def calibrate(rows: Sequence[RigRow] = TABLE4 + TABLE5, holdout: Sequence[int] =
         except (SolverError, ValueError, ArithmeticError):
             # a trial point the model cannot run (solver failure, refused value) is a
             # large residual; a programming error still propagates
+            if line:
+                line.update(None)
             return np.full(len(fit_rows), 1e3)
         out = _residuals(res)
-        if progress:
-            progress(f"calibration evaluation {count[0]}: cost {0.5 * out @ out:.4g}")
+        if line:
+            line.update(0.5 * float(out @ out))
         return out
 
-    starts = _local_minima(grid_points(fun, params, grid), grid, params, n_starts)
-    sol, x0, c0 = _multistart(fun, starts, lo, hi, max_nfev)
+    def stage(text: str) -> None:
+        if line:
+            line.set_stage(text)
+
+    n_grid = math.prod(len((grid or START_GRID)[p]) for p in params)
+    stage(f"grid of {n_grid} points")
+    try:
+        starts = _local_minima(grid_points(fun, params, grid), grid, params, n_starts)
+        sol, x0, c0 = _multistart(fun, starts, lo, hi, max_nfev,
+                                  on_start=lambda k: stage(f"search {k}/{len(starts)}"))
+    except BaseException:
+        if line:
+            line.close(done=False)
+        raise
+    if line:
+        line.close()
     nfev = count[0]
     se = standard_errors(sol.jac, float(sol.cost), _free(sol, lo, hi))
     values = dict(zip(params, map(float, sol.x), strict=True))
