@@ -141,3 +141,37 @@ def test_bounds_without_units_pass_through_unchanged():
 def test_bad_bounds_exit_2_naming_the_bound(capsys, item, needles):
     one_error_line(capsys, ["optimize", "--bounds", item, "--budget", "1", "--no-progress"],
                    *needles)
+
+
+# ------------------------------------------------------- the other flags of issue 13
+def test_goals_take_their_objectives_units():
+    """--goal: %E_ss in percent points (1% is the goal 1, as the bare 1), E_CUDY a volume
+    (2.4 mL = 2.4e-6 m^3), the pressure loss a pressure (15 bar = 1.5e6 Pa)."""
+    from flowdivider.cli.optimize import _pairs
+
+    got = _pairs(["steady_state_error=1%", "dynamic_error=2.4mL", "pressure_loss=15bar"],
+                 "goal")
+    assert got == {"steady_state_error": 1.0, "dynamic_error": 2.4e-6,
+                   "pressure_loss": 1.5e6}
+    assert _pairs(["steady_state_error=1"], "goal") == {"steady_state_error": 1.0}
+
+
+def test_goal_in_the_wrong_unit_is_refused_naming_the_dimension(capsys):
+    one_error_line(capsys, ["optimize", "--goal", "pressure_loss=3mm", "--budget", "2"],
+                   "--goal pressure_loss", "pressure")
+
+
+@pytest.mark.parametrize(("argv", "dest", "want"), [
+    (("stability", "--x-amp", "20um"), "x_amp", 2e-5),
+    (("optimize", "--scheduler-timeout", "2min"), "scheduler_timeout", 120.0),
+    (("steady", "--phi-frac", "40%"), "phi_frac", 0.4),
+    (("ratio", "--phi-frac", "100%"), "phi_frac", 1.0),  # Eq. 6 is defined at the ends
+])
+def test_remaining_physical_flags_take_units(argv, dest, want):
+    assert getattr(parse(*argv), dest) == want
+
+
+def test_ratio_and_steady_refuse_an_angle_outside_their_range(capsys):
+    one_error_line(capsys, ["steady", "--phi-frac", "100%"], "--phi-frac", "(0, 1)")
+    one_error_line(capsys, ["ratio", "--phi-frac", "120%"], "--phi-frac", "[0, 1]")
+    one_error_line(capsys, ["stability", "--x-amp", "3bar"], "--x-amp", "length")

@@ -19,7 +19,6 @@ from pathlib import Path
 
 from flowdivider.cli._common import (
     add_design_args,
-    finite_float,
     load_design,
     positive_int,
     quantity,
@@ -44,7 +43,8 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
                    help="run on an existing Dask cluster, e.g. tcp://10.0.0.5:8786 (the "
                         "scheduler runs pickled code: use only a trusted one on a private "
                         "network)")
-    p.add_argument("--scheduler-timeout", type=finite_float, default=None, metavar="S",
+    p.add_argument("--scheduler-timeout", type=quantity("time", positive=True), default=None,
+                   metavar="S",
                    help="overall deadline for connecting to and hearing from --scheduler "
                         "[s] (default 30); then exit status 1")
     p.add_argument("--out", metavar="DIR", help="run directory: log, config, results, plots")
@@ -57,8 +57,8 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
                         "the parameter's dimension (r=10mm:20mm, dPt=5bar:1.2MPa); "
                         "repeatable")
     p.add_argument("--goal", action="append", default=[], metavar="OBJ=VALUE",
-                   help="goal F*: steady_state_error [%%], dynamic_error [m^3], "
-                        "pressure_loss [Pa]")
+                   help="goal F*: steady_state_error [%%, e.g. 1 or 1%%], dynamic_error "
+                        "[m^3, or 2.4mL], pressure_loss [Pa, or 15bar]")
     p.add_argument("--weight", action="append", default=[], metavar="OBJ=VALUE")
     p.add_argument("--form", default="absolute", metavar="FORM",
                    help="absolute (paper: max |lambda|) or signed (fgoalattain)")
@@ -132,18 +132,36 @@ def _parse_bounds(items: list[str], names: tuple[str, ...]) -> dict[str, tuple]:
         raise ParameterError(msg) from None
 
 
+#: the unit each goal may be given in (``--goal``): %E_ss in percent points (``1`` or
+#: ``1%``), E_CUDY a volume (``2.4e-6`` or ``2.4mL``), the pressure loss a pressure
+#: (``1.5e6`` or ``15bar``), the damping ratio a bare number
+GOAL_DIMENSIONS = {"steady_state_error": "percent", "dynamic_error": "volume",
+                   "pressure_loss": "pressure", "stability": "dimensionless"}
+
+
 def _pairs(items: list[str], what: str) -> dict[str, float]:
+    """``NAME=VALUE`` items as a dict; a ``--goal`` value may carry its objective's
+    unit (:data:`GOAL_DIMENSIONS`), a ``--weight`` is a bare number."""
     from flowdivider.errors import ParameterError
+    from flowdivider.units import has_unit, parse_quantity
 
     out = {}
     for it in items:
         k, sep, v = it.partition("=")
-        try:
-            out[k] = float(v)
-        except ValueError:
-            raise ParameterError(f"--{what} {it!r}: expected NAME=NUMBER") from None
         if not sep:
             raise ParameterError(f"--{what} {it!r}: expected NAME=NUMBER")
+        dim = GOAL_DIMENSIONS.get(k) if what == "goal" else None
+        try:
+            if dim is None or not has_unit(v):
+                out[k] = float(v)
+            elif dim == "percent":  # percent points: 1% is 1
+                out[k] = 100.0 * parse_quantity(v, "dimensionless", f"--goal {k}")
+            else:
+                out[k] = parse_quantity(v, dim, f"--goal {k}")
+        except ParameterError:
+            raise
+        except ValueError:
+            raise ParameterError(f"--{what} {it!r}: expected NAME=NUMBER") from None
     return out
 
 
@@ -217,9 +235,12 @@ def _text(args: argparse.Namespace, res, names: tuple[str, ...]) -> str:
     which algorithm won."""
     lines = [f"goal-attainment optimisation ({args.algorithm}, {res.evaluations} evaluations, "
              f"oil {res.config['temperature']:g} degC)",
-             f"{'parameter':10s} {'start':>12s} {'best':>12s}"]
+             f"{'parameter':10s} {'start':>12s} {'best':>12s}  unit"]
+    from flowdivider.design import ValveDesign
+
+    units = {k: v["unit"] for k, v in ValveDesign.field_info().items()}
     for n in names:
-        lines.append(f"{n:10s} {res.start[n]:12.5g} {res.best[n]:12.5g}")
+        lines.append(f"{n:10s} {res.start[n]:12.5g} {res.best[n]:12.5g}  {units.get(n, '')}")
     lines.append(f"max |lambda|: start {res.start_max_abs_lambda:.4g} -> best "
                  f"{res.max_abs_lambda:.4g}")
     lines.append("objectives of the best design:")

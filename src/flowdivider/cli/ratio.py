@@ -18,7 +18,7 @@ from __future__ import annotations
 import argparse
 import math
 
-from flowdivider.cli._common import finite_float, quantity, table
+from flowdivider.cli._common import finite_float, fraction, quantity, table
 from flowdivider.steady import desired_flows, ideal_flow_ratio, ideal_phi_frac
 from flowdivider.units import LPM
 from flowdivider.validate import in_range, positive
@@ -37,7 +37,8 @@ def register(sub: argparse._SubParsersAction, parents: list[argparse.ArgumentPar
                     "(paper Eq. 6): Q_L1/Q_L2 = K sqrt(phi0/phi - 1), K = Cd1 A_o1/(Cd2 A_o2). "
                     "Without --phi-frac or --flow-ratio it prints the ratio table.")
     g = p.add_mutually_exclusive_group()
-    g.add_argument("--phi-frac", metavar="F", type=finite_float,
+    g.add_argument("--phi-frac", metavar="F", type=fraction("phi_frac", low_open=False,
+                                                             high_open=False),
                    help="spool angle over the groove's angular length, phi/phi0, in [0, 1]")
     g.add_argument("--flow-ratio", metavar="R", type=finite_float,
                    help="wanted Q_L1/Q_L2, > 0 (gives the spool angle)")

@@ -31,7 +31,6 @@ from flowdivider.cli._common import (
     check_output_dir,
     fraction,
     load_design,
-    positive_float,
     quantity,
     table,
 )
@@ -67,8 +66,9 @@ def register(subparsers, parents) -> None:
                         "describing: plus the Coulomb describing function at --x-amp; "
                         "stuck: the model's Jacobian at rest, presliding spring and "
                         "bristle state included; regularised: alias of stuck)")
-    p.add_argument("--x-amp", type=positive_float, default=None, metavar="X",
-                   help="spool oscillation amplitude [m] for --friction describing")
+    p.add_argument("--x-amp", type=quantity("length", positive=True), default=None,
+                   metavar="X",
+                   help="spool oscillation amplitude [m, or 20um] for --friction describing")
     p.add_argument("--map", action="store_true",
                    help="also a stability map over phi/phi0 in "
                         f"{', '.join(map(str, MAP_PHI))}, Q_s x "

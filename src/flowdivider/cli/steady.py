@@ -26,7 +26,7 @@ import sys
 
 from flowdivider.cli._common import (
     add_design_args,
-    finite_float,
+    fraction,
     load_design,
     quantity,
 )
@@ -42,8 +42,8 @@ def register(subparsers, parents) -> None:
                     "errors over which friction can hold the spool), flows, pressures, "
                     "spool position and the bridge grooves' flow regime.")
     add_design_args(p)
-    p.add_argument("--phi-frac", type=finite_float, default=0.5, metavar="F",
-                   help="spool angle phi/phi0, in (0, 1) (default 0.5)")
+    p.add_argument("--phi-frac", type=fraction("phi_frac"), default=0.5, metavar="F",
+                   help="spool angle phi/phi0, in (0, 1), or a percentage (default 0.5)")
     p.add_argument("--qs", type=quantity("flow", positive=True), default=None, metavar="Q",
                    help="source flow [m^3/s, or 60L/min] (default: the design's Qs_nom)")
     p.add_argument("--load-pressure", type=quantity("pressure", positive=True), default=None,
