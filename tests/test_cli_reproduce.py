@@ -3,7 +3,7 @@
 The README's first command must work twice in a row: the report is replaced, and the
 optimisation resumes its finished run when nothing that decides it changed (no new
 evaluation is logged) or starts afresh when something did
-(:func:`flowdivider.report.sections.prepare_run_dir`).
+(:func:`flowdivider.report.optimisation.prepare_run_dir`).
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import pytest
 from flowdivider.cli.main import main
 from flowdivider.errors import ParameterError
 from flowdivider.optimize.runlog import read_log
-from flowdivider.report.sections import STAMP_NAME, prepare_run_dir
+from flowdivider.report.optimisation import STAMP_NAME, prepare_run_dir
 
 STAMP = {"flowdivider": "x", "budget": 60, "seed": 1}
 

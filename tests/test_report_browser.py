@@ -1,8 +1,10 @@
 """The report loads in a real browser (Debian's headless ``chromium``, installed by
 .ci/run) with every figure and no script or console error.
 
-The page records image failures and errors in ``#report-status`` at ``load`` (see
-``report/html.py``); ``--dump-dom`` prints the DOM after the load event.
+The page records image failures, errors and its own width in ``#report-status`` at
+``load`` (see ``report/html.py``); ``--dump-dom`` prints the DOM after the load event.
+A page wider than the browser window has something running past its edge (issue 13:
+the House of Quality as a long ``<pre>``); every table scrolls inside its own box.
 
 In the default run a small report (three figures, built in well under a second with
 :class:`flowdivider.report.html.Report`) is checked, together with pages that are broken
@@ -30,11 +32,14 @@ needs_browser = pytest.mark.skipif(
     BROWSER is None, reason="headless chromium not found on PATH (apt-get install chromium; "
                             ".ci/run installs it)")
 PNG_MAGIC = b"\x89PNG\r\n\x1a\n"
+#: browser window [px]: narrower than the page's 1100 px text column, a laptop's width
+WINDOW = (1000, 800)
 
 
 def load_in_browser(html) -> dict[str, str]:
     """The ``data-*`` attributes of ``#report-status`` after chromium loaded ``html``."""
     dom = subprocess.run([BROWSER, "--headless", "--no-sandbox", "--disable-gpu",
+                          f"--window-size={WINDOW[0]},{WINDOW[1]}",
                           "--virtual-time-budget=10000", "--dump-dom", html.as_uri()],
                          capture_output=True, text=True, timeout=180).stdout
     status = re.search(r'<div id="report-status"([^>]*)>', dom)
@@ -49,6 +54,8 @@ def assert_loads_cleanly(html, min_figures: int) -> None:
     assert int(attrs["images"]) == n_fig >= min_figures
     assert attrs["broken"] == "0"
     assert attrs["errors"] == "0", attrs.get("error-text")
+    # nothing runs past the page edge: the document is no wider than the window
+    assert int(attrs["page-width"]) <= int(attrs["view-width"]) <= WINDOW[0], attrs
 
 
 def _small_report(tmp_path) -> Report:
@@ -73,6 +80,9 @@ def _small_report(tmp_path) -> Report:
     rep.figure(plot_error_shading(t, q1, 1e-3 - q1, m, tmp_path / "figures" / "fig6.png"),
                "error areas (Fig. 6)")
     rep.table(["metric", "value"], [["%E_ss", f"{m.ess_percent:.3g} %"]], classes=["", "sim"])
+    # a table far wider than the window (40 columns of 12 digits): it must scroll in its
+    # own box, not widen the page
+    rep.table([f"column {j}" for j in range(40)], [[f"{j:012d}" for j in range(40)]])
     return rep
 
 
@@ -102,7 +112,7 @@ def test_small_report_loads_in_headless_chromium(small_report):
 
 @pytest.mark.browser
 @needs_browser
-def test_browser_check_catches_a_broken_image_and_a_script_error(tmp_path):
+def test_browser_check_catches_a_broken_image_a_script_error_and_an_overflow(tmp_path):
     # the same check on pages broken on purpose: it must report them, or a clean result
     # above would prove nothing
     bad_png = tmp_path / "bad.png"
@@ -110,10 +120,13 @@ def test_browser_check_catches_a_broken_image_and_a_script_error(tmp_path):
     rep = Report("broken on purpose")
     rep.figure(bad_png, "a PNG header and nothing else")
     rep.raw("<script>throw new Error('boom from the fixture');</script>")
+    rep.raw('<table style="width:3000px"><tr><td>unboxed</td></tr></table>')
     attrs = load_in_browser(rep.write(tmp_path / "broken.html"))
     assert attrs["loaded"] == "yes"
     assert attrs["images"] == "1" and attrs["broken"] == "1"
     assert int(attrs["errors"]) >= 1 and "boom from the fixture" in attrs["error-text"]
+    # a table outside a scroll box runs past the edge, and the width check sees it
+    assert int(attrs["page-width"]) > int(attrs["view-width"])
 
 
 # ---------------------------------------------------------------------------------------

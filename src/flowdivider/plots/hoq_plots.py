@@ -71,7 +71,8 @@ def plot_hoq(hoq: Any, path: str | Path, title: str | None = None) -> Path:
     width = 3.2 + 1.1 * len(cols)
     fig, ax = new_figure(1, 2, (width, 0.6 * len(rows) + 2.2))
     _panel(ax[0, 0], cmap, norm, computed, rows, cols,
-           f"computed ({hoq.method}, +-{hoq.settings.get('rel_step', 0):g}, {hoq.rule} rule)")
+           f"computed ({hoq.method}, +-{100 * hoq.settings.get('rel_step', 0):g} %, "
+           f"{hoq.rule} rule)")
     im = _panel(ax[0, 1], cmap, norm, paper, rows, cols, "paper, Table 1")
     ax[0, 1].tick_params(labelleft=False)
     cb = fig.colorbar(im, ax=ax[0, :].tolist(), ticks=range(5), shrink=0.9)

@@ -1,4 +1,8 @@
-"""Optimisation pictures: convergence, parameter trajectories, Pareto front."""
+"""Optimisation pictures: convergence, parameter trajectories, Pareto front.
+
+Every line is labelled with the algorithm it belongs to (:data:`ALGORITHM_LABELS`), so
+a legend never leaves the reader to guess which run is the GA.
+"""
 
 from __future__ import annotations
 
@@ -9,35 +13,54 @@ import numpy as np
 
 from flowdivider.plots.figure import new_figure, save_figure
 
+#: how figures and the report name the optimisers (keys as in ``OptimizeResult.algorithm``)
+ALGORITHM_LABELS = {"complex": "Complex-RF", "ga": "GA"}
+#: line style of each run in the parameter panel, in the order of ``runs``, and its name
+_STYLES = ("-", "--", ":", "-.")
+_STYLE_NAMES = {"-": "solid", "--": "dashed", ":": "dotted", "-.": "dash-dot"}
+
+
+def algorithm_label(name: str) -> str:
+    """The printed name of an optimiser (``"ga"`` -> ``"GA"``); unknown names unchanged."""
+    return ALGORITHM_LABELS.get(name, name)
+
 
 def plot_convergence(runs: dict[str, Any], path: str | Path, names: tuple[str, ...],
                      bounds: list[tuple[float, float]] | None = None) -> Path:
     """Best ``max |lambda|`` versus evaluations for each optimiser, and the best point's
-    parameters (normalised to their bounds) versus evaluations."""
-    fig, ax = new_figure(2, 1, (7.5, 7.0))
+    parameters (normalised to their bounds) versus evaluations.
+
+    Every line is labelled: ``"Complex-RF (best 0.0953)"`` in the upper panel,
+    ``"r, GA"`` in the lower one (colour: parameter, line style: algorithm).
+    """
+    fig, ax = new_figure(2, 1, (7.5, 7.5))
     a = ax[0, 0]
     for name, r in runs.items():
         h = np.asarray(r.history, dtype=float)
-        a.semilogy(np.arange(1, h.size + 1), h, label=f"{name} (best {r.fun:.3g})")
+        a.semilogy(np.arange(1, h.size + 1), h,
+                   label=f"{algorithm_label(name)} (best {r.fun:.3g})")
     a.set_xlabel("evaluations")
     a.set_ylabel("best max |lambda| (Eq. 15)")
     a.grid(True, which="both", alpha=0.3)
-    a.legend()
+    a.legend(title="algorithm")
     a = ax[1, 0]
-    styles = ("-", "--", ":")
-    for k, r in enumerate(runs.values()):
-        T = np.asarray(r.trajectory, dtype=float)
-        if T.ndim != 2 or T.shape[0] == 0:
-            continue
-        for j, n in enumerate(names):
+    for j, n in enumerate(names):  # parameter by parameter: one legend column each
+        for k, (name, r) in enumerate(runs.items()):
+            T = np.asarray(r.trajectory, dtype=float)
+            if T.ndim != 2 or T.shape[0] == 0:
+                continue
             lo, hi = bounds[j] if bounds else (T[:, j].min(), T[:, j].max() or 1.0)
             a.plot(np.arange(1, T.shape[0] + 1), (T[:, j] - lo) / (hi - lo),
-                   styles[k % 3], color=f"C{j}", label=f"{n}" if k == 0 else None)
+                   _STYLES[k % len(_STYLES)], color=f"C{j}",
+                   label=f"{n}, {algorithm_label(name)}")
     a.set_xlabel("evaluations")
     a.set_ylabel("best point, normalised to bounds [-]")
     a.set_ylim(-0.05, 1.05)
     a.grid(True, alpha=0.3)
-    a.legend(ncol=len(names), fontsize="small", title="solid: first run, dashed: second")
+    styles = ", ".join(f"{_STYLE_NAMES[_STYLES[k % len(_STYLES)]]}: {algorithm_label(name)}"
+                       for k, name in enumerate(runs))
+    a.legend(ncol=max(len(names), 1), fontsize="x-small", title=styles,
+             title_fontsize="small", loc="upper center", bbox_to_anchor=(0.5, -0.14))
     return save_figure(fig, path)
 
 

@@ -1,17 +1,22 @@
 """``flowdivider reproduce``: the paper rerun, simulation beside experiment, as one report.
 
-Sections (each marks which numbers come from the paper, which from the simulation and
-which parameters are assumed): the ideal ratio (Eq. 6) against the static and dynamic
-models; the standard test (Fig. 5) and its error areas (Fig. 6); stability; the House
-of Quality beside Table 1; the optimisation (GA and Complex-RF side by side, Pareto
-front) beside Table 3 (:mod:`flowdivider.report.sections`); the rig experiments
-(Figs. 9-10, Tables 4-5, Fig. 13) with the documented defaults and after calibration
-(:mod:`flowdivider.report.rig`); provenance (versions, configuration,
+Sections, in the order of :data:`flowdivider.report.sections.SECTIONS` (each marks
+which numbers come from the paper, which from the simulation and which parameters are
+assumed): the ideal ratio (Eq. 6) against the static and dynamic models, the standard
+test (Fig. 5) and its error areas (Fig. 6), stability
+(:mod:`flowdivider.report.model_sections`); the House of Quality beside Table 1
+(:mod:`flowdivider.report.hoq`); the optimisation (GA and Complex-RF side by side,
+Pareto front) beside Table 3, with its convergence and bounds verdicts
+(:mod:`flowdivider.report.optimisation`); the rig experiments (Figs. 9-10, Tables 4-5,
+Fig. 13, :mod:`flowdivider.report.rig`), the disagreement and the calibration
+(:mod:`flowdivider.report.calibration`); provenance (versions, configuration,
 :mod:`flowdivider.report.provenance`).
 
 Output in ``out``: ``report.html`` (self-contained, figures embedded),
-``figures/*.png``, ``reproduce.json`` (:meth:`ReproduceResult.to_dict`) and the
-optimisation's run logs under ``optimisation/``.
+``figures/*.png``, ``reproduce.json`` (:meth:`ReproduceResult.to_dict`: besides the
+results, every named table as displayed and every claim the text makes about them,
+:mod:`flowdivider.report.claims`) and the optimisation's run logs under
+``optimisation/``.
 """
 
 from __future__ import annotations
@@ -29,20 +34,8 @@ from flowdivider.files import check_output_dir, write_json
 from flowdivider.report.context import Context, ReproduceConfig
 from flowdivider.report.html import Report
 from flowdivider.report.provenance import provenance_section
-from flowdivider.report.rig import (
-    FIG13_PHI_FRAC,
-    RigOutcome,
-    calibration_section,
-    disagreement_section,
-    rig_section,
-)
-from flowdivider.report.sections import (
-    house_of_quality_section,
-    optimisation_section,
-    ratio_section,
-    stability_section,
-    standard_section,
-)
+from flowdivider.report.rig import FIG13_PHI_FRAC
+from flowdivider.report.sections import SECTIONS, Section
 from flowdivider.studies.paperdata import CITATION, TABLE4, TABLE5
 
 
@@ -60,9 +53,15 @@ class ReproduceResult:
     trends : dict
         The paper's Sec. 5 trends, name -> reproduced (bool).
     calibration, optimisation, hoq : dict
-        Summaries of sections 8, 5 and 4.
+        Summaries of the calibration, optimisation and House of Quality sections.
     timings : dict
         Wall time of each section [s].
+    tables : dict
+        Every named table of the page as displayed (name -> ``{"title", "header",
+        "rows"}``).
+    claims : list of dict
+        Every statement the text makes about those tables
+        (:class:`flowdivider.report.claims.Claim`).
     """
 
     report: Path
@@ -73,12 +72,14 @@ class ReproduceResult:
     optimisation: dict
     hoq: dict
     timings: dict = field(default_factory=dict)
+    tables: dict = field(default_factory=dict)
+    claims: list = field(default_factory=list)
 
     def to_dict(self) -> dict:
         return {"report": str(self.report), "table4": self.table4, "table5": self.table5,
                 "trends": self.trends, "calibration": self.calibration,
                 "optimisation": self.optimisation, "house_of_quality": self.hoq,
-                "timings": self.timings}
+                "timings": self.timings, "tables": self.tables, "claims": self.claims}
 
 
 def _log(msg: str) -> None:
@@ -132,39 +133,18 @@ def _introduction(rep: Report, cfg: ReproduceConfig) -> None:
             "t_rim = 0.8 mm) and the assumed defaults listed in docs/model.md.</p>")
 
 
-class _Timer:
-    """Runs one section after announcing it, recording its wall time under ``key``."""
-
-    def __init__(self, say: Callable[[str], None]):
-        self.say = say
-        self.timings: dict[str, float] = {}
-
-    def run(self, key: str, message: str, section: Callable[..., Any], *args: Any) -> Any:
+def run_sections(ctx: Context, sections: tuple[Section, ...] = SECTIONS
+                 ) -> tuple[dict[str, Any], dict[str, float]]:
+    """Each section in order, announced through ``ctx.say``; returns the outputs (key
+    -> what the section returned) and each section's wall time [s]."""
+    done: dict[str, Any] = {}
+    timings: dict[str, float] = {}
+    for sec in sections:
         t0 = time.perf_counter()
-        self.say(message)
-        out = section(*args)
-        self.timings[key] = time.perf_counter() - t0
-        return out
-
-
-def _run_sections(ctx: Context, timer: _Timer):
-    """Sections 1-8 in order; returns (House of Quality, optimisation, rig, calibration)."""
-    run = timer.run
-    run("ratio", "ideal ratio curve (Eq. 6) against the static model", ratio_section, ctx)
-    run("standard", "standard test (Fig. 5) and its error areas (Fig. 6)", standard_section,
-        ctx)
-    run("stability", "stability at the nominal point", stability_section, ctx)
-    hoq = run("house_of_quality", "House of Quality (one-at-a-time sensitivities)",
-              house_of_quality_section, ctx)
-    opt = run("optimisation", "optimisation: GA and Complex-RF side by side, budget "
-              f"{ctx.cfg.optimisation_budget()} each", optimisation_section, ctx)
-    rig: RigOutcome = run("rig", "rig experiments: Fig. 9-10, Tables 4-5, Fig. 13",
-                          rig_section, ctx)
-    run("disagreement", "which assumed parameter the disagreement depends on",
-        disagreement_section, ctx, rig)
-    cal = run("calibration", "calibration of friction and pilot line against Tables 4-5 "
-              "(Table 5's middle row held out)", calibration_section, ctx)
-    return hoq, opt, rig, cal
+        ctx.say(sec.announce(ctx))
+        done[sec.key] = sec.run(ctx, done)
+        timings[sec.key] = time.perf_counter() - t0
+    return done, timings
 
 
 def reproduce(out: str | Path = "report", *, config: ReproduceConfig | None = None,
@@ -179,7 +159,7 @@ def reproduce(out: str | Path = "report", *, config: ReproduceConfig | None = No
         :class:`~flowdivider.errors.ParameterError` naming it.  Run again onto the same
         directory, the report is replaced and the optimisation resumes its logged run
         when nothing that decides it changed (a finished run costs no new evaluation),
-        else starts afresh (:func:`flowdivider.report.sections.prepare_run_dir`).
+        else starts afresh (:func:`flowdivider.report.optimisation.prepare_run_dir`).
     config : ReproduceConfig, optional
         Budgets, backend, workers, seed (default: the full run).
     progress : callable, optional
@@ -194,12 +174,11 @@ def reproduce(out: str | Path = "report", *, config: ReproduceConfig | None = No
                   say=say)
     ctx.figs.mkdir(parents=True, exist_ok=True)
     _introduction(rep, cfg)
-    timer = _Timer(say)
-    hoq, opt, rig, cal = _run_sections(ctx, timer)
-    timings = timer.timings
+    done, timings = run_sections(ctx)
     timings["total"] = time.perf_counter() - t_all
     provenance_section(ctx, timings)
     path = rep.write(ctx.out / "report.html")
+    rig, hoq = done["rig"], done["house_of_quality"]
     result = ReproduceResult(
         report=path,
         table4=[_row_dict(r, s, "dp_fixed", b) for r, s, b in
@@ -207,8 +186,10 @@ def reproduce(out: str | Path = "report", *, config: ReproduceConfig | None = No
         table5=[_row_dict(r, s, "dp_l", b) for r, s, b in
                 zip(TABLE5, rig.table5, rig.bands5 or [None] * 3, strict=True)],
         trends=rig.trends,
-        calibration=_calibration_dict(cal),
-        optimisation=opt, hoq=hoq, timings=timings)
+        calibration=_calibration_dict(done["calibration"]),
+        optimisation=done["optimisation"], hoq=hoq.to_dict(), timings=timings,
+        tables={k: t.to_dict() for k, t in rep.tables.items()},
+        claims=[c.to_dict() for c in rep.resolved_claims()])
     write_json(ctx.out / "reproduce.json", result.to_dict(), indent=1)
     say(f"wrote {path} in {timings['total']:.0f} s")
     return result
