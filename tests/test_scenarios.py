@@ -29,6 +29,7 @@ from flowdivider.scenarios import (
 )
 from flowdivider.scenarios import scenario as scenario_module
 from flowdivider.scenarios.loads import (
+    CylinderLoad,
     Load,
     LoadContext,
     LoadSignals,
@@ -241,29 +242,46 @@ def test_load_components_validate_their_parameters():
         SettingLoad(tau_load=0.0)
 
 
-class _Cylinder(Load):
-    """A stand-in for a cylinder load: it has states, which no backend integrates yet."""
+class _Actuator(Load):
+    """A load with states of its own that is not a cylinder: no backend integrates it."""
 
     state_names = ("y", "dy")
 
     def signals(self, ctx: LoadContext) -> LoadSignals:
         return LoadSignals(A_L=Constant(1e-6), Pc_cmd=Constant(0.0))
 
+    def model_states(self, branch: int) -> tuple[int, ...]:
+        return ()
+
     def initial_state(self, ctx: LoadContext) -> np.ndarray:
         return np.zeros(2)
 
-    def derivatives(self, z, P_L, Q_L, dz) -> None:
-        dz[:] = 0.0
 
-
-def test_a_load_with_states_fits_the_protocol_but_is_refused_until_integrated(monkeypatch):
-    assert isinstance(_Cylinder(), LoadWithStates)
+def test_a_load_with_states_other_than_a_cylinder_is_refused(monkeypatch):
+    # the model integrates a cylinder's states only (model.set_cylinders); any other
+    # load with states must be refused, naming them, not run with its states frozen
+    assert isinstance(_Actuator(), LoadWithStates)
+    assert isinstance(CylinderLoad(), LoadWithStates)
     assert not isinstance(OrificeLoad(), LoadWithStates)
-    monkeypatch.setitem(scenario_module.LOAD_BUILDERS, "cylinder",
-                        lambda sc, d: (_Cylinder(), _Cylinder()))
-    sc = standard_test(load="cylinder")
-    with pytest.raises(ParameterError, match="states y, dy"):
+    monkeypatch.setitem(scenario_module.LOAD_BUILDERS, "actuator",
+                        lambda sc, d: (_Actuator(), _Actuator()))
+    sc = standard_test(load="actuator")
+    with pytest.raises(ParameterError, match="states y, dy.*only a CylinderLoad"):
         sc.prepare(TABLE3)
+
+
+@pytest.mark.parametrize(("pair", "named"), [
+    ((CylinderLoad(), OrificeLoad()), "one outlet only"),
+    ((CylinderLoad(stroke=0.5), CylinderLoad(stroke=0.6)), "stroke"),
+    ((CylinderLoad(y0=0.0), CylinderLoad(y0=0.01)), "y0"),
+    ((CylinderLoad(line_volume=1e-4), CylinderLoad(line_volume=2e-4)), "one V_L"),
+])
+def test_cylinder_pairs_the_model_cannot_hold_are_refused(monkeypatch, pair, named):
+    # the model has one cylinder per outlet, one stroke, one start position and one
+    # line volume V_L for both branches (model.set_cylinders, docs/model.md Sec. 5.1)
+    monkeypatch.setitem(scenario_module.LOAD_BUILDERS, "pair", lambda sc, d: pair)
+    with pytest.raises(ParameterError, match=named):
+        standard_test(load="pair", PL1_after=None).prepare(TABLE3)
 
 
 def test_loads_with_different_lags_are_refused(monkeypatch):
@@ -275,15 +293,16 @@ def test_loads_with_different_lags_are_refused(monkeypatch):
 
 # --------------------------------------------------------------------- names, options
 def test_get_scenario_by_name():
-    assert SCENARIO_NAMES == ("standard", "rig", "ratio-step")
+    assert SCENARIO_NAMES == ("standard", "rig", "ratio-step", "sync")
     for name in SCENARIO_NAMES:
         sc = get_scenario(name)
         assert isinstance(sc, Scenario) and sc.name == name
     assert get_scenario("rig", dP_fixed=154e3).dP_fixed == 154e3
     assert get_scenario("standard", t_end=2.0).t_end == 2.0
     assert get_scenario("ratio-step", phi_frac_after=0.6).phi_frac_after == 0.6
-    with pytest.raises(ParameterError, match="'sync'.*standard, rig, ratio-step"):
-        get_scenario("sync")
+    assert get_scenario("sync", bore2=0.04).cylinders.bore2 == 0.04
+    with pytest.raises(ParameterError, match="'bogus'.*standard, rig, ratio-step, sync"):
+        get_scenario("bogus")
 
 
 @pytest.mark.parametrize(("make", "options", "named"), [

@@ -16,11 +16,12 @@ from flowdivider.cli._common import (
 
 def register(sub: argparse._SubParsersAction, parents: list) -> None:
     p = sub.add_parser("simulate", parents=parents,
-                       help="run a scenario (standard, rig, ratio-step)",
+                       help="run a scenario (standard, rig, ratio-step, sync)",
                        description="Simulate a design through a scenario and report the "
                                    "paper's error metrics (Eqs. 7-14).")
     p.add_argument("--scenario", default="standard", metavar="NAME",
-                   help="standard (paper Sec. 4), rig (Sec. 5), ratio-step (Fig. 13)")
+                   help="standard (paper Sec. 4), rig (Sec. 5), ratio-step (Fig. 13), sync "
+                        "(two cylinders in step)")
     add_design_args(p)
     p.add_argument("--phi-frac", type=fraction("phi_frac"), metavar="F",
                    help="spool angle phi/phi0 before the disturbance, in (0, 1) (or a "
@@ -42,6 +43,7 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
                    help="fixed record length [s, or 500ms]; without it a run ends when steady "
                         "(spool at rest, %%E_ss not drifting), at most 16x the scenario's "
                         "record")
+    _add_sync_args(p)
     p.add_argument("--ideal", action="store_true",
                    help="switch off flow forces, friction, leakage and entrance losses")
     p.add_argument("--without", action="append", default=[], metavar="EFFECT",
@@ -49,8 +51,26 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
                         "entrance_losses")
     p.add_argument("--backend", default="fast", metavar="NAME", help="fast (default) or scipy")
     p.add_argument("--out", metavar="DIR",
-                   help="write timeseries.csv, metrics.json and response.png here")
+                   help="write timeseries.csv, metrics.json and response.png here (sync: "
+                        "also sync.png)")
     p.set_defaults(func=run)
+
+
+#: the sync scenario's options on the command line: (flag, CylinderCircuit field, help)
+_SYNC_LENGTHS = (
+    ("--bore1", "bore1", "sync: bore of cylinder 1 [m, or 50mm] (default 50 mm)"),
+    ("--bore2", "bore2", "sync: bore of cylinder 2 [m, or 40mm] (default 50 mm)"),
+    ("--rod", "rod", "sync: rod diameter of both cylinders [m, or 28mm]"),
+    ("--stroke", "stroke", "sync: stroke of both cylinders [m, or 500mm] (default 0.5 m)"),
+)
+
+
+def _add_sync_args(p: argparse.ArgumentParser) -> None:
+    for flag, _, text in _SYNC_LENGTHS:
+        p.add_argument(flag, type=quantity("length", positive=True), metavar="L", help=text)
+    p.add_argument("--match-areas", action="store_true",
+                   help="sync: set the spool angle by the inverse of Eq. 6 so that the flows "
+                        "divide as the piston areas (cylinders of unequal bore in step)")
 
 
 def build_scenario(args: argparse.Namespace):
@@ -79,7 +99,15 @@ def build_scenario(args: argparse.Namespace):
         if name != "ratio-step":
             raise ParameterError("--phi-frac-after applies only to --scenario ratio-step")
         opts["phi_frac_after"] = args.phi_frac_after
-    return get_scenario(name, **opts)
+    # a command that shares this builder without the sync options (compare) has none
+    sync = {field: getattr(args, flag[2:], None) for flag, field, _ in _SYNC_LENGTHS
+            if getattr(args, flag[2:], None) is not None}
+    if getattr(args, "match_areas", False):
+        sync["match_areas"] = True
+    if sync and name != "sync":
+        raise ParameterError("--bore1, --bore2, --rod, --stroke and --match-areas apply only "
+                             "to --scenario sync")
+    return get_scenario(name, **opts, **sync)
 
 
 def run(args: argparse.Namespace) -> tuple[dict, str]:
@@ -96,16 +124,28 @@ def run(args: argparse.Namespace) -> tuple[dict, str]:
         effects = effects.without(*args.without)
     res = simulate(design, scenario, backend=args.backend, effects=effects)
     result = res.summary()
-    result["scenario_options"] = scenario.to_dict()
+    result["scenario_options"] = res.scenario.to_dict()  # with a matched phi_frac
     result["bridge_regime"] = _bridge_regime(res, design, effects)
+    comparison = None
+    if scenario.cylinders is not None:
+        from flowdivider.analysis.sync import compare_dividers
+
+        comparison = compare_dividers(design, scenario, args.backend, effects=effects,
+                                      variable=res)
+        result["sync"] = comparison.to_dict()
     if args.out:
         out = Path(args.out)
         out.mkdir(parents=True, exist_ok=True)
+        names = ["timeseries.csv", "metrics.json", "response.png"]
         res.to_csv(out / "timeseries.csv")
-        write_json(out / "metrics.json", result)
         res.plot(out / "response.png")
-        result["files"] = {k: str(out / k) for k in
-                           ("timeseries.csv", "metrics.json", "response.png")}
+        if comparison is not None:
+            from flowdivider.plots.sync_plots import plot_sync
+
+            plot_sync(comparison, out / "sync.png")
+            names.append("sync.png")
+        result["files"] = {k: str(out / k) for k in names}
+        write_json(out / "metrics.json", {k: v for k, v in result.items() if k != "files"})
     return result, _text(res, result)
 
 
@@ -139,14 +179,41 @@ def _text(res, result: dict) -> str:
                   f"({m['ecudy_percent']:.4g} %, Eq. 13)",
                   f"  settling time              {m['settling_time']:.4g} s",
                   f"  pressure loss              {m['pressure_loss'] / 1e6:.4g} MPa"]
+    if "sync" in result:
+        lines += _sync_lines(result)
     lines.append(f"stable (no sustained oscillation): {'yes' if res.stable else 'NO'}")
-    lines.append(_record_line(res))
+    lines.append(_sync_record_line(res) if "sync" in result else _record_line(res))
     warning = result.get("bridge_regime", {}).get("warning")
     if warning:
         lines.append(f"WARNING: {warning}")
     if "files" in result:
         lines.append("wrote " + ", ".join(result["files"].values()))
     return "\n".join(lines)
+
+
+def _sync_lines(result: dict) -> list[str]:
+    """The cylinders' position error, the valve beside a conventional divider, the ideal
+    valve and the perfect divider on the same loads (:mod:`flowdivider.analysis.sync`)."""
+    from flowdivider.cli._common import table
+    from flowdivider.units import MM
+
+    labels = {"variable": "this valve", "conventional": "conventional divider (Fig. 1)",
+              "ideal": "valve with Effects.ideal()", "analytic": "perfect divider (Eq. 6)"}
+
+    def mm(v: float, sign: str = "") -> str:  # below 1 nm: a rounding of zero
+        return f"{v / MM:{sign}.4g}" if abs(v) >= 1e-9 else "0"
+
+    rows = [(labels[k], mm(r["sync_error_max"]), mm(r["sync_error_end"], "+"),
+             f"{r['y1'] / MM:.1f}", f"{r['y2'] / MM:.1f}") for k, r in result["sync"].items()]
+    return ["", "cylinders in step (e = y1 - y2; the same loads on each divider):",
+            table(rows, ("divider", "max |e| [mm]", "e at end [mm]", "y1 [mm]", "y2 [mm]"))]
+
+
+def _sync_record_line(res) -> str:
+    """The sync record: fixed, ending before the leading cylinder's stroke end."""
+    rec = res.record
+    return (f"record {rec['t_end']:.4g} s, fixed (95 % of the leading cylinder's ideal "
+            f"stroke time unless --t-end; moving cylinders never settle)")
 
 
 def _eq7_lines(res, m: dict) -> list[str]:

@@ -1,8 +1,11 @@
 """Scenarios: the time signals (:mod:`.signals`), the load components (:mod:`.loads`),
 and the named tests of the paper (:mod:`.scenario`: the standard test of Sec. 4, the rig
-of Sec. 5, a ratio step) that compose them for a design."""
+of Sec. 5, a ratio step; :mod:`.sync`: two cylinders kept in step) that compose them for
+a design."""
 
 from flowdivider.scenarios.loads import (
+    CylinderCircuit,
+    CylinderLoad,
     Load,
     LoadContext,
     LoadParameter,
@@ -10,9 +13,11 @@ from flowdivider.scenarios.loads import (
     LoadWithStates,
     OrificeLoad,
     SettingLoad,
+    connect_loads,
     load_orifice_area,
 )
 from flowdivider.scenarios.scenario import (
+    DIVIDERS,
     LOAD_BUILDERS,
     RIG_PILOT_FRACTION,
     RIG_VOLUME_FACTOR,
@@ -25,9 +30,11 @@ from flowdivider.scenarios.scenario import (
     standard_test,
     stepper_rotation,
 )
+from flowdivider.scenarios.sync import sync_stroke_time, sync_test
 
-__all__ = ["LOAD_BUILDERS", "RIG_PILOT_FRACTION", "RIG_VOLUME_FACTOR", "SCENARIO_NAMES",
-           "Load", "LoadContext", "LoadParameter", "LoadSignals", "LoadWithStates",
-           "OrificeLoad", "Prepared", "Scenario", "SettingLoad", "get_scenario",
-           "load_orifice_area", "ratio_step", "rig_test", "standard_test",
-           "stepper_rotation"]
+__all__ = ["DIVIDERS", "LOAD_BUILDERS", "RIG_PILOT_FRACTION", "RIG_VOLUME_FACTOR",
+           "SCENARIO_NAMES", "CylinderCircuit", "CylinderLoad", "Load", "LoadContext",
+           "LoadParameter", "LoadSignals", "LoadWithStates", "OrificeLoad", "Prepared",
+           "Scenario", "SettingLoad", "connect_loads", "get_scenario", "load_orifice_area",
+           "ratio_step", "rig_test", "standard_test", "stepper_rotation",
+           "sync_stroke_time", "sync_test"]

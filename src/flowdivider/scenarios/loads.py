@@ -3,8 +3,9 @@
 Each load is a small frozen dataclass in the manner of Hopsan's components: its
 parameters are fields that state their unit, description, default and source
 (:meth:`Load.parameters` lists them), and :meth:`Load.signals` turns them into the
-model's two inputs for one branch: the load orifice area ``A_L`` [m^2] and the
-commanded back-pressure ``Pc_cmd`` [Pa] (``model.INPUT_NAMES``).  Every load obeys the
+model's inputs for one branch: the load orifice area ``A_L`` [m^2], the commanded
+back-pressure ``Pc_cmd`` [Pa] and a cylinder's external force ``F`` [N]
+(``model.INPUT_NAMES``).  Every load obeys the
 model's load law (``model.model_eval``, paper Eqs. 1-2 applied to the load)
 
 .. math::
@@ -20,10 +21,14 @@ so a load is fixed by the signals it feeds into it:
   its command with the lag ``tau_load``, and the rig's bypass valve drops the command at
   a step (so the drop is "not a true step", Fig. 10).
 
-A load with dynamics of its own (a cylinder: position and velocity) would also
-implement :class:`LoadWithStates`; the model's state vector has no room for such
-states yet, so :meth:`Scenario.prepare <flowdivider.scenarios.scenario.Scenario.prepare>`
-refuses them until the backends integrate them.
+* :class:`CylinderLoad`: a load cylinder (bore, rod, stroke, moving mass, Coulomb and
+  viscous friction, external force versus time, line volume).  It has dynamics of its
+  own (travel and speed, :class:`LoadWithStates`), which the model integrates in its
+  cylinder states ``y, yd`` (``model.set_cylinders``, docs/model.md Sec. 5.1): its
+  signals are ``A_L = 0``, ``Pc_cmd = 0`` and the force ``F(t)``, and
+  :func:`connect_loads` puts its parameters into the model's parameter vector.
+  :class:`CylinderCircuit` is the two-cylinder circuit of the ``sync`` scenario: both
+  cylinders and their loads, sized relative to a design's ``PL_nom``.
 """
 
 from __future__ import annotations
@@ -35,12 +40,15 @@ from typing import Any, ClassVar, Protocol, runtime_checkable
 
 import numpy as np
 
+from flowdivider import model as m
 from flowdivider.design import ValveDesign
-from flowdivider.scenarios.signals import Constant, Signal, Step
-from flowdivider.validate import finite, in_range, positive
+from flowdivider.errors import ParameterError
+from flowdivider.scenarios.signals import Constant, Ramp, Signal, Step
+from flowdivider.validate import finite, in_range, of_type, positive
 
-__all__ = ["Load", "LoadContext", "LoadParameter", "LoadSignals",
-           "LoadWithStates", "OrificeLoad", "SettingLoad", "load_orifice_area"]
+__all__ = ["CylinderCircuit", "CylinderLoad", "Load", "LoadContext", "LoadParameter",
+           "LoadSignals", "LoadWithStates", "OrificeLoad", "SettingLoad",
+           "connect_loads", "line_volume", "load_orifice_area"]
 
 
 def load_orifice_area(q: float, dp: float, Cd: float, rho: float) -> float:
@@ -134,7 +142,7 @@ class Load(ABC):
     """
 
     #: names of the load's own states (none: the load is an algebraic law plus the
-    #: model's back-pressure lag); a cylinder would list e.g. ``("y", "dy")``
+    #: model's back-pressure lag); a cylinder lists ``("y", "yd")``
     state_names: ClassVar[tuple[str, ...]] = ()
 
     @classmethod
@@ -147,7 +155,7 @@ class Load(ABC):
 
     @abstractmethod
     def signals(self, ctx: LoadContext) -> LoadSignals:
-        """The model inputs ``A_L(t)`` and ``Pc_cmd(t)`` of this load's branch."""
+        """The model inputs ``A_L(t)``, ``Pc_cmd(t)`` and ``F(t)`` of this load's branch."""
 
     def lag_time(self) -> float | None:
         """Time constant of the back-pressure's response to its command [s].
@@ -160,22 +168,23 @@ class Load(ABC):
 
 @runtime_checkable
 class LoadWithStates(Protocol):
-    """What a load with its own dynamics (e.g. a cylinder) would implement.
+    """What a load with dynamics of its own (a cylinder) implements.
 
-    Not integrated by the backends yet (the model has no room for extra states); the
-    protocol fixes the interface a cylinder load will fill: its states, their settled
-    values, and their derivatives given the branch's load pressure and flow.
+    The model integrates such states itself (its state vector has room for one load
+    cylinder per outlet, ``model.S_Y1 .. S_YD2``), so a load with states names them,
+    says which model states hold them on each branch, and gives their values at the
+    start of a run; :func:`connect_loads` refuses any other kind, which no backend
+    integrates.
     """
 
     state_names: tuple[str, ...]
 
-    def initial_state(self, ctx: LoadContext) -> np.ndarray:
-        """The load's states at the start of the run."""
+    def model_states(self, branch: int) -> tuple[int, ...]:
+        """Indices into ``model.STATE_NAMES`` of this load's states on ``branch`` (1, 2)."""
         ...
 
-    def derivatives(self, z: np.ndarray, P_L: float, Q_L: float, dz: np.ndarray) -> None:
-        """Fill ``dz`` with d(state)/dt for states ``z`` at load pressure ``P_L`` [Pa] and
-        load flow ``Q_L`` [m^3/s]."""
+    def initial_state(self, ctx: LoadContext) -> np.ndarray:
+        """The load's states at the start of the run."""
         ...
 
 
@@ -247,3 +256,206 @@ class SettingLoad(Load):
 
     def lag_time(self) -> float | None:
         return self.tau_load
+
+
+@dataclass(frozen=True)
+class CylinderLoad(Load):
+    r"""A load cylinder on one outlet: the line feeds its cap side, the rod side drains
+    to tank (docs/model.md Sec. 5.1, ``model.set_cylinders``).
+
+    Its piston obeys Newton's law in the model's cylinder states (``y`` the travel from
+    the start, ``yd`` its speed):
+
+    .. math::
+        m \ddot y = A_c P_L - F(t) - B \dot y - F_c \tanh(\dot y / v_{cc}) + F_{stop}
+
+    so at a steady speed the load pressure is :meth:`load_pressure`, ``(F + B yd +
+    F_c)/A_c``, and the speed is the branch flow over the piston area, ``yd = Q/A_c``.
+    The rod side is at 0 gauge: the rod's diameter sets the annulus (the return flow,
+    :attr:`annulus_area`), not the force.  ``line_volume`` is the oil between the outlet
+    and the piston at the start (hose and the cap's dead volume), added to the valve's
+    own ``V_L`` by the scenario (the model has one ``V_L`` for both branches).
+    """
+
+    state_names: ClassVar[tuple[str, ...]] = ("y", "yd")
+
+    bore: float = _param(0.05, "m", "piston (bore) diameter", "assumed: ISO 3320 50 mm bore")
+    rod: float = _param(0.028, "m", "rod diameter", "assumed: ISO 3320 50/28")
+    stroke: float = _param(0.5, "m", "stroke", "assumed")
+    y0: float = _param(0.01, "m", "start position from the cap-end stop",
+                       "assumed: clear of the cap-end stop")
+    mass: float = _param(200.0, "kg", "moving mass of piston, rod and load", "assumed")
+    F_coulomb: float = _param(200.0, "N", "Coulomb (seal) friction",
+                              "assumed: about 1 % of the force at 10 MPa")
+    B_viscous: float = _param(2000.0, "N s/m", "viscous friction coefficient",
+                              "assumed: 0.5 kN at 0.25 m/s")
+    force: Signal = _param(Constant(0.0), "N", "external load force versus time",
+                           "scenario (a constant, step or ramp)")
+    line_volume: float = _param(0.0, "m^3",
+                                "line volume from the outlet to the piston at the start",
+                                "assumed")
+
+    def __post_init__(self) -> None:
+        positive("bore", self.bore, "m")
+        in_range("rod", self.rod, 0.0, self.bore, high_open=True, unit="m")
+        positive("stroke", self.stroke, "m")
+        in_range("y0", self.y0, 0.0, self.stroke, high_open=True, unit="m")
+        positive("mass", self.mass, "kg")
+        in_range("F_coulomb", self.F_coulomb, 0.0, 1e9, low_open=False, unit="N")
+        in_range("B_viscous", self.B_viscous, 0.0, 1e9, low_open=False, unit="N s/m")
+        of_type("force", self.force, Signal, "a Signal (Constant, Step, Ramp)")
+        in_range("line_volume", self.line_volume, 0.0, 1.0, low_open=False, unit="m^3")
+
+    @property
+    def area(self) -> float:
+        """Piston (cap-side) area ``pi bore^2 / 4`` [m^2]."""
+        return math.pi * self.bore ** 2 / 4.0
+
+    @property
+    def annulus_area(self) -> float:
+        """Rod-side (annulus) area ``pi (bore^2 - rod^2) / 4`` [m^2]."""
+        return math.pi * (self.bore ** 2 - self.rod ** 2) / 4.0
+
+    def load_pressure(self, force: float, speed: float) -> float:
+        """Cap pressure [Pa] that moves the piston at a steady ``speed`` [m/s] > 0
+        against ``force`` [N]: the force balance ``(F + B yd + F_c) / A_c``."""
+        return (force + self.B_viscous * speed + self.F_coulomb) / self.area
+
+    def signals(self, ctx: LoadContext) -> LoadSignals:
+        return LoadSignals(A_L=Constant(0.0), Pc_cmd=Constant(0.0), F=self.force)
+
+    def model_states(self, branch: int) -> tuple[int, ...]:
+        return {1: (m.S_Y1, m.S_YD1), 2: (m.S_Y2, m.S_YD2)}[branch]
+
+    def initial_state(self, ctx: LoadContext) -> np.ndarray:
+        """At the start position, moving at the branch flow's speed ``Q/A_c``."""
+        return np.array([0.0, ctx.q_branch / self.area])
+
+
+def connect_loads(p: np.ndarray, loads: tuple[Load, ...]) -> np.ndarray:
+    """Parameters ``p`` with the loads' own dynamics connected (a copy, or ``p`` itself
+    when no load has states): two :class:`CylinderLoad` s through
+    ``model.set_cylinders``.
+
+    Raises
+    ------
+    ParameterError
+        For a load with states of another kind (no backend integrates them), a cylinder
+        on one outlet only, or cylinders of different stroke or start position (the
+        model has one of each).
+    """
+    stateful = [ld for ld in loads if ld.state_names]
+    if not stateful:
+        return p
+    for ld in stateful:
+        if not isinstance(ld, CylinderLoad):
+            raise ParameterError(
+                f"load {type(ld).__name__} has states {', '.join(ld.state_names)}; the "
+                "model integrates only a CylinderLoad's (model.set_cylinders)")
+    if len(stateful) != 2 or len(loads) != 2:
+        raise ParameterError("a CylinderLoad on one outlet only: the model connects one "
+                             "cylinder to each outlet (model.set_cylinders); give both")
+    c1, c2 = stateful
+    assert isinstance(c1, CylinderLoad) and isinstance(c2, CylinderLoad)
+    if c1.stroke != c2.stroke or c1.y0 != c2.y0:
+        raise ParameterError(
+            f"the cylinders' stroke ({c1.stroke:g}, {c2.stroke:g} m) and start position "
+            f"y0 ({c1.y0:g}, {c2.y0:g} m) must be equal: the model has one of each")
+    return m.set_cylinders(p, (c1.area, c2.area), (c1.mass, c2.mass),
+                           (c1.B_viscous, c2.B_viscous), (c1.F_coulomb, c2.F_coulomb),
+                           c1.stroke, c1.y0)
+
+
+def line_volume(loads: tuple[Load, ...]) -> float:
+    """The cylinders' line volume [m^3] the scenario adds to the design's ``V_L`` (0
+    without cylinders).
+
+    Raises
+    ------
+    ParameterError
+        If the two cylinders' line volumes differ (the model has one ``V_L`` for both
+        branches).
+    """
+    vols = sorted({ld.line_volume for ld in loads if isinstance(ld, CylinderLoad)})
+    if len(vols) > 1:
+        raise ParameterError(
+            f"the cylinders' line volumes {', '.join(f'{v:g}' for v in vols)} m^3 differ; "
+            "the model has one V_L for both branches")
+    return vols[0] if vols else 0.0
+
+
+#: the load pressures of a CylinderCircuit are fractions of the design's PL_nom in
+#: (0, PL_FRAC_MAX]: up to twice the nominal load (the valve's supply pressure then
+#: carries its fixed-orifice drop on top)
+PL_FRAC_MAX = 2.0
+
+
+@dataclass(frozen=True)
+class CylinderCircuit:
+    """Two load cylinders on the divider's outlets and their loads (the ``sync``
+    scenario), sized relative to the design: each external force is a load pressure,
+    a fraction of the design's ``PL_nom``, times its piston area.
+
+    Branch 1 carries a steady force ``PL1_frac PL_nom A_c1``; branch 2's ramps from
+    ``PL2_frac PL_nom A_c2`` to ``PL2_frac_after PL_nom A_c2`` over ``ramp_time`` from
+    the scenario's ``step_time`` (unequal and changing loads, issue 13).  Both
+    cylinders share the stroke, start position, moving mass, friction and line volume
+    (the model has one stroke and one ``V_L``); the bores may differ.
+    ``match_areas``: the scenario sets the spool angle by the inverse of Eq. 6 so that
+    the flows divide as the piston areas, ``Q_L1/Q_L2 = A_c1/A_c2``, and cylinders of
+    unequal bore move at the same speed (:func:`flowdivider.steady.ideal_phi_frac`).
+    """
+
+    bore1: float = 0.05
+    bore2: float = 0.05
+    rod: float = 0.028
+    stroke: float = 0.5
+    y0: float = 0.01
+    mass: float = 200.0
+    F_coulomb: float = 200.0
+    B_viscous: float = 2000.0
+    line_volume: float = 1e-4
+    PL1_frac: float = 0.8
+    PL2_frac: float = 0.4
+    PL2_frac_after: float = 1.0
+    ramp_time: float = 0.8
+    match_areas: bool = False
+
+    def __post_init__(self) -> None:
+        for name in ("bore1", "bore2"):
+            in_range(name, getattr(self, name), 1e-3, 1.0, low_open=False, unit="m")
+        for name in ("PL1_frac", "PL2_frac", "PL2_frac_after"):
+            in_range(f"{name} (load pressure / PL_nom)", getattr(self, name), 0.0,
+                     PL_FRAC_MAX, low_open=True)
+        positive("ramp_time", self.ramp_time, "s")
+        of_type("match_areas", self.match_areas, bool, "True or False")
+        for b in (self.bore1, self.bore2):  # the component's own checks, named
+            self._cylinder(b, Constant(0.0))
+
+    def _cylinder(self, bore: float, force: Signal) -> CylinderLoad:
+        return CylinderLoad(bore=bore, rod=self.rod, stroke=self.stroke, y0=self.y0,
+                            mass=self.mass, F_coulomb=self.F_coulomb,
+                            B_viscous=self.B_viscous, force=force,
+                            line_volume=self.line_volume)
+
+    @property
+    def areas(self) -> tuple[float, float]:
+        """Piston areas ``(A_c1, A_c2)`` [m^2]."""
+        return (math.pi * self.bore1 ** 2 / 4.0, math.pi * self.bore2 ** 2 / 4.0)
+
+    def loads(self, design: ValveDesign, step_time: float) -> tuple[CylinderLoad,
+                                                                     CylinderLoad]:
+        """The two cylinders with their forces [N] for ``design`` (its ``PL_nom``),
+        branch 2's ramp starting at ``step_time`` [s]."""
+        a1, a2 = self.areas
+        pl = design.PL_nom
+        f2: Signal = Constant(self.PL2_frac * pl * a2)
+        if self.PL2_frac_after != self.PL2_frac:
+            f2 = Ramp(step_time, step_time + self.ramp_time, self.PL2_frac * pl * a2,
+                      self.PL2_frac_after * pl * a2)
+        return (self._cylinder(self.bore1, Constant(self.PL1_frac * pl * a1)),
+                self._cylinder(self.bore2, f2))
+
+    def travel(self) -> float:
+        """Travel available from the start position to the rod-end stop [m]."""
+        return self.stroke - self.y0

@@ -1,11 +1,13 @@
-"""Named, documented test scenarios: the paper's standard test, its test rig, a ratio step.
+"""Named, documented test scenarios: the paper's standard test, its test rig, a ratio
+step, and two cylinders kept in step (``sync``).
 
 A scenario is a recipe: given a :class:`~flowdivider.design.ValveDesign` it builds the
 model's parameter vector and one input signal per model input (``Qs``, ``phi_frac``,
-``A_L1``, ``A_L2``, ``Pc1_cmd``, ``Pc2_cmd``), because the inputs depend on the design
-(the load orifices are sized from the design's own nominal point).  :meth:`Scenario.prepare`
-returns everything a backend needs: parameters, signals cut into segments at every input
-jump, output times, and the settled initial state from the static solve.
+``A_L1``, ``A_L2``, ``Pc1_cmd``, ``Pc2_cmd``, ``F1``, ``F2``), because the inputs depend
+on the design (the load orifices are sized from the design's own nominal point).
+:meth:`Scenario.prepare` returns everything a backend needs: parameters, signals cut into
+segments at every input jump, output times, and the settled initial state from the
+static solve.
 
 Composition
 -----------
@@ -20,8 +22,14 @@ Composition
 * the **rotation**: the spool angle ``phi_frac``, constant or a ramp (ratio step);
 * the **two loads**, components of :mod:`flowdivider.scenarios.loads` chosen by
   ``load``: ``"orifice"`` (load orifices to tank sized for the design's ``PL_nom``, the
-  paper's standard test, Sec. 4) or ``"setting"`` (the rig's counterbalance valves with
-  the bypass step on branch 1, Sec. 5 / Fig. 8).
+  paper's standard test, Sec. 4), ``"setting"`` (the rig's counterbalance valves with
+  the bypass step on branch 1, Sec. 5 / Fig. 8) or ``"cylinder"`` (two load cylinders,
+  :class:`~flowdivider.scenarios.loads.CylinderCircuit`: their parameters enter the
+  model through :func:`~flowdivider.scenarios.loads.connect_loads`, their line volume
+  the design's ``V_L``);
+* the **divider**: the variable-ratio valve itself, or (``divider = "conventional"``)
+  a conventional fixed-ratio divider with the same orifices and spool
+  (``model.conventional``, paper Fig. 1), for comparison on the same loads.
 """
 
 from __future__ import annotations
@@ -37,20 +45,32 @@ import numpy as np
 from flowdivider import model as m
 from flowdivider.design import ValveDesign
 from flowdivider.errors import ParameterError
-from flowdivider.scenarios.loads import Load, LoadContext, OrificeLoad, SettingLoad
+from flowdivider.scenarios.loads import (
+    CylinderCircuit,
+    Load,
+    LoadContext,
+    OrificeLoad,
+    SettingLoad,
+    connect_loads,
+    line_volume,
+)
 from flowdivider.scenarios.signals import Constant, Ramp, Segment, Signal, segments, stepper
 from flowdivider.sizing import Sizing, fixed_orifice_area, size_design
-from flowdivider.steady import desired_shares
+from flowdivider.steady import desired_shares, ideal_phi_frac
 from flowdivider.validate import (
     FLOW_HINTS,
     PRESSURE_HINTS,
     finite,
     in_range,
+    of_type,
     plausible,
     positive,
 )
 
-SCENARIO_NAMES = ("standard", "rig", "ratio-step")
+SCENARIO_NAMES = ("standard", "rig", "ratio-step", "sync")
+#: the dividers a scenario can run: the valve itself, or a conventional fixed-ratio
+#: divider with its orifices and spool (``model.conventional``, paper Fig. 1)
+DIVIDERS = ("variable", "conventional")
 
 #: plausible ranges of the operating inputs [SI], (low, high): a value outside is
 #: refused with a hint at the unit it was probably typed in (``Qs = 60`` -> "did you
@@ -108,9 +128,15 @@ def _setting_loads(sc: Scenario, design: ValveDesign) -> tuple[Load, Load]:
     return one(sc.dP_L), one(0.0)
 
 
+def _cylinder_loads(sc: Scenario, design: ValveDesign) -> tuple[Load, Load]:
+    # the circuit's two cylinders, their loads sized on the design's PL_nom
+    assert sc.cylinders is not None  # Scenario.__post_init__
+    return sc.cylinders.loads(design, sc.step_time)
+
+
 #: how each value of :attr:`Scenario.load` connects its two load components
 LOAD_BUILDERS: dict[str, Callable[[Scenario, ValveDesign], tuple[Load, Load]]] = {
-    "orifice": _orifice_loads, "setting": _setting_loads}
+    "orifice": _orifice_loads, "setting": _setting_loads, "cylinder": _cylinder_loads}
 
 
 @dataclass(frozen=True)
@@ -120,7 +146,7 @@ class Scenario:
     Attributes
     ----------
     name : str
-        ``standard``, ``rig`` or ``ratio-step`` (or a user's own).
+        ``standard``, ``rig``, ``ratio-step`` or ``sync`` (or a user's own).
     description : str
     t_end : float
         Length of the record [s].
@@ -148,9 +174,19 @@ class Scenario:
     Qs : float or None
         Source flow [m^3/s]; None: the design's ``Qs_nom``.
     load : str
-        ``"orifice"`` (load orifices to tank) or ``"setting"`` (pressure-setting loads);
-        the components are :class:`~flowdivider.scenarios.loads.OrificeLoad` and
-        :class:`~flowdivider.scenarios.loads.SettingLoad` (see :data:`LOAD_BUILDERS`).
+        ``"orifice"`` (load orifices to tank), ``"setting"`` (pressure-setting loads) or
+        ``"cylinder"`` (two load cylinders, ``cylinders``); the components are
+        :class:`~flowdivider.scenarios.loads.OrificeLoad`,
+        :class:`~flowdivider.scenarios.loads.SettingLoad` and
+        :class:`~flowdivider.scenarios.loads.CylinderLoad` (see :data:`LOAD_BUILDERS`).
+    cylinders : CylinderCircuit or None
+        ``cylinder`` load: the two cylinders and their loads.  With its
+        ``match_areas``, :meth:`prepare` replaces ``phi_frac`` by the inverse of Eq. 6 at
+        the piston-area ratio and the valve's ``CdA`` ratio.
+    divider : str
+        ``"variable"`` (the valve) or ``"conventional"`` (a fixed-ratio divider with the
+        same orifices and spool, ``model.conventional``: the ratio of its fixed
+        orifices whatever ``phi_frac``).
     PL1_after : float or None
         ``orifice`` load: branch-1 steady load pressure after the step [Pa] (15 MPa in
         the paper); the load orifice is sized for it.  Ignored in a ratio step.
@@ -212,6 +248,8 @@ class Scenario:
     temperature: float = 40.0
     t_max: float | None = None
     fixed_record: bool = False
+    cylinders: CylinderCircuit | None = None
+    divider: str = "variable"
 
     def __post_init__(self) -> None:
         positive("t_end", self.t_end, "s")
@@ -227,6 +265,13 @@ class Scenario:
         if self.load not in LOAD_BUILDERS:
             raise ParameterError(
                 f"load = {self.load!r} is not one of {', '.join(map(repr, LOAD_BUILDERS))}")
+        if self.cylinders is not None:
+            of_type("cylinders", self.cylinders, CylinderCircuit, "a CylinderCircuit or None")
+        elif self.load == "cylinder":
+            raise ParameterError("load = 'cylinder' needs cylinders (a CylinderCircuit)")
+        if self.divider not in DIVIDERS:
+            raise ParameterError(
+                f"divider = {self.divider!r} is not one of {', '.join(map(repr, DIVIDERS))}")
         if self.PL1_after is not None:
             _plausible_pressure("PL1_after", self.PL1_after)
         _plausible_pressure("P_L0", self.P_L0)
@@ -274,6 +319,12 @@ class Scenario:
     def to_dict(self) -> dict[str, Any]:
         d = asdict(self)
         d["design_changes"] = dict(self.design_changes)
+        # the cylinders and the divider only when used: the other scenarios' options (and
+        # the optimisation run configurations that store them) stay what they were
+        if self.cylinders is None:
+            del d["cylinders"]
+        if self.divider == "variable":
+            del d["divider"]
         return d
 
     # ------------------------------------------------------------------ components
@@ -343,26 +394,33 @@ class Scenario:
                 ) -> Prepared:
         """Make the scenario concrete for ``design`` (default: paper Table 3).
 
-        Composes the hardware, the source, the rotation and the two loads (see the
-        module docstring) into the model's parameters and input signals.
+        Composes the hardware, the source, the rotation, the two loads and the divider
+        (see the module docstring) into the model's parameters and input signals.
         """
         d = self.hardware(design or ValveDesign())
+        loads = self.loads(d)
+        extra = line_volume(loads)  # a cylinder's hose: the model's one V_L grows
+        if extra > 0.0:
+            d = d.with_values(V_L=d.V_L + extra)
         s = size_design(d)
         qs = d.Qs_nom if self.Qs is None else self.Qs
         A_o = None
         if self.dP_fixed is not None:
             A_o = fixed_orifice_area(d, qs / 2.0, self.dP_fixed)
-        loads = self.loads(d)
         p = m.build_params(d, effects, sizing=s, A_o1=A_o, A_o2=A_o,
                            tau_load=_model_tau_load(loads, self.tau_load),
                            temperature=self.temperature)
+        p = connect_loads(p, loads)
+        if self.divider == "conventional":
+            p = m.conventional(p)
+        sc = self._matched(p)
         # each load sized for its own branch flow at the scenario's ratio (Eq. 6), so
         # that at any phi_frac both loads start at their pressure (paper Sec. 4 defines
         # the standard test by its load pressures)
-        s1, s2 = desired_shares(self.phi_frac, float(p[m.P_AO1] / p[m.P_AO2]))
+        s1, s2 = desired_shares(sc.phi_frac, float(p[m.P_AO1] / p[m.P_AO2]))
         q1, q2 = qs * s1, qs * s2
         rho = float(p[m.P_RHO])
-        signals = self._signals(d, loads, qs, q1, q2, rho)
+        signals = sc._signals(d, loads, qs, q1, q2, rho)
         if self.load == "orifice" and abs(q1 - q2) > 1e-9 * qs:
             # off 50:50 the valve's own ratio differs from Eq. 6 (bypass, entrance
             # losses, flow forces): size the orifices on the flows it really delivers,
@@ -370,14 +428,25 @@ class Scenario:
             # the flows hardly depend on the load pressures)
             for _ in range(2):
                 q1, q2 = _initial_load_flows(p, signals)
-                signals = self._signals(d, loads, qs, q1, q2, rho)
+                signals = sc._signals(d, loads, qs, q1, q2, rho)
         return Prepared(
-            scenario=self, design=d, sizing=s, p=p, signals=signals,
-            segs=segments(signals, self.t_end), t_out=self.output_times(),
-            u0=np.array([sg.right(0.0) for sg in signals]), step_time=self.step_time,
-            phi_frac_desired=self.phi_frac if self.phi_frac_after is None
-            else self.phi_frac_after,
+            scenario=sc, design=d, sizing=s, p=p, signals=signals,
+            segs=segments(signals, sc.t_end), t_out=sc.output_times(),
+            u0=np.array([sg.right(0.0) for sg in signals]), step_time=sc.step_time,
+            phi_frac_desired=sc.phi_frac if sc.phi_frac_after is None
+            else sc.phi_frac_after,
             cda_ratio=float(p[m.P_AO1] / p[m.P_AO2]), qs=float(qs), loads=loads)
+
+    def _matched(self, p: np.ndarray) -> Scenario:
+        """This scenario, or with ``cylinders.match_areas`` a copy whose ``phi_frac`` is
+        the inverse of Eq. 6 at ``Q_L1/Q_L2 = A_c1/A_c2`` and the valve's ``CdA``
+        ratio ``A_o1/A_o2`` (parameters ``p``): cylinders of unequal bore then move at
+        the same speed (:func:`~flowdivider.steady.ideal_phi_frac`)."""
+        if self.cylinders is None or not self.cylinders.match_areas:
+            return self
+        a1, a2 = self.cylinders.areas
+        phi = ideal_phi_frac(a1 / a2, float(p[m.P_AO1] / p[m.P_AO2]))
+        return self if phi == self.phi_frac else replace(self, phi_frac=phi)
 
 
 def _plausible_flow(name: str, value: float) -> None:
@@ -410,13 +479,8 @@ def _initial_load_flows(p: np.ndarray, signals) -> tuple[float, float]:
 
 
 def _model_tau_load(loads: tuple[Load, ...], default: float) -> float:
-    """The model's one ``tau_load`` [s] for both loads (``default`` if neither has a lag);
-    refuses loads the backends cannot integrate (loads with states of their own)."""
-    for ld in loads:
-        if ld.state_names:
-            raise ParameterError(
-                f"load {type(ld).__name__} has states {', '.join(ld.state_names)}; the "
-                "simulation backends do not integrate load states yet")
+    """The model's one ``tau_load`` [s] for both loads (``default`` if neither has a
+    lag)."""
     lags = {ld.lag_time() for ld in loads} - {None}
     if len(lags) > 1:
         raise ParameterError(
@@ -570,8 +634,11 @@ def stepper_rotation(phi_frac: float, phi_frac_after: float, step_frac: float,
 
 
 def get_scenario(name: str, **options: Any) -> Scenario:
-    """A scenario by name (``standard``, ``rig``, ``ratio-step``) with options."""
-    makers = {"standard": standard_test, "rig": rig_test, "ratio-step": ratio_step}
+    """A scenario by name (``standard``, ``rig``, ``ratio-step``, ``sync``) with options."""
+    from flowdivider.scenarios.sync import sync_test
+
+    makers = {"standard": standard_test, "rig": rig_test, "ratio-step": ratio_step,
+              "sync": sync_test}
     if not isinstance(name, str) or name not in makers:
         raise ParameterError(
             f"scenario = {name!r} is not one of {', '.join(SCENARIO_NAMES)}")

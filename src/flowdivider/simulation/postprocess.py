@@ -6,6 +6,11 @@ disturbance and at the end, the paper's metrics (by the vectorised
 :func:`~flowdivider.analysis.metrics.step_metrics_batch`) and the oscillation check.
 :func:`finish` (one run, used by ``simulate``) is that with one row, and
 ``simulate_batch`` calls it on whole chunks; both therefore give the same numbers.
+A run with load cylinders (the ``sync`` scenario) adds their position error
+(:mod:`flowdivider.analysis.sync`): ``metrics["sync_error_max"]``,
+``metrics["sync_error_end"]`` [m] and the travels at the end of the record,
+``final["y1"]``, ``final["y2"]`` [m] (the last sample, not a window mean: a moving
+cylinder never settles).
 """
 
 from __future__ import annotations
@@ -229,6 +234,7 @@ def summaries(preps: Sequence[Prepared], Y: np.ndarray, OUT: np.ndarray, UU: np.
     after = t > ts
     t_after = ts + 0.5 * (t[-1] - ts)
     E = OUT[:, after, m.O_QL1] - OUT[:, after, m.O_QL2]
+    _add_sync(preps, t, Y, metrics, final, with_metrics)
     out = []
     for r, p in enumerate(preps):
         osc = oscillation(t[after], E[r], t_after, OSCILLATION_FLOOR * p.qs)
@@ -238,6 +244,22 @@ def summaries(preps: Sequence[Prepared], Y: np.ndarray, OUT: np.ndarray, UU: np.
                     "steadiness": steadiness[r], "record": _record(p, t),
                     "stats": stats[r]})
     return out
+
+
+def _add_sync(preps: Sequence[Prepared], t: np.ndarray, Y: np.ndarray, metrics: list[dict],
+              final: list[dict], with_metrics: bool) -> None:
+    """Add the cylinders' position error (:func:`~flowdivider.analysis.sync.
+    sync_metrics`) to the metrics and final values of the runs that have cylinders."""
+    from flowdivider.analysis.sync import has_cylinders, sync_metrics
+
+    for r, p in enumerate(preps):
+        if not has_cylinders(p.p):
+            continue
+        sm = sync_metrics(t, Y[r, :, m.S_Y1], Y[r, :, m.S_Y2])
+        final[r].update(y1=sm.y1, y2=sm.y2)
+        if with_metrics:
+            metrics[r].update(sync_error_max=sm.sync_error_max,
+                              sync_error_end=sm.sync_error_end)
 
 
 def to_result(prep: Prepared, Y: np.ndarray, out: np.ndarray, U: np.ndarray,

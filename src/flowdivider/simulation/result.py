@@ -73,13 +73,16 @@ _RUN_STATUS_MESSAGES = {
 
 @dataclass(frozen=True)
 class SimulationResult:
-    """States ``Y`` (n, 12), algebraic outputs ``out`` (n, 22) and inputs ``U`` (n, 6) at ``t``.
+    """States ``Y`` (n, 16), algebraic outputs ``out`` (n, 22) and inputs ``U`` (n, 8) at ``t``.
 
-    Every state (``x, v, Ps, Pa1, Pa2, PL1, PL2, Pb1, Pb2, Pc1, Pc2, z``), output
-    (``QL1, QL2, Q_o1, Q_v1, Q_sb1, ... F_flow, F_fric``) and input (``Qs, phi_frac,
-    A_L1, A_L2, Pc1_cmd, Pc2_cmd``) is an attribute by name, SI units.  ``metrics`` is
-    the dict of the paper's error metrics (Eqs. 7-14) and ``pressure_loss``; ``initial``
-    and ``final`` the settled values before the disturbance and at the end;
+    Every state (``x, v, Ps, Pa1, Pa2, PL1, PL2, Pb1, Pb2, Pc1, Pc2, z, y1, yd1, y2,
+    yd2``), output (``QL1, QL2, Q_o1, Q_v1, Q_sb1, ... F_flow, F_fric``) and input
+    (``Qs, phi_frac, A_L1, A_L2, Pc1_cmd, Pc2_cmd, F1, F2``) is an attribute by name, SI
+    units.  ``metrics`` is the dict of the paper's error metrics (Eqs. 7-14) and
+    ``pressure_loss`` (with load cylinders also ``sync_error_max``, ``sync_error_end``
+    [m], :mod:`flowdivider.analysis.sync`); ``initial`` and ``final`` the settled values
+    before the disturbance and at the end (with cylinders ``final`` also has their
+    travels ``y1``, ``y2`` [m] at the end of the record);
     ``stable`` and ``oscillation`` the oscillation check of ``Q_L1 - Q_L2`` over the
     second half of the record after the disturbance.  ``steadiness`` is the steady check
     of the record's end (:mod:`~flowdivider.simulation.steadiness`: spool at rest, no
@@ -132,6 +135,12 @@ class SimulationResult:
         if name in m.INPUT_NAMES:
             return self.U[:, m.INPUT_NAMES.index(name)]
         raise AttributeError(name)
+
+    @property
+    def sync_error(self) -> np.ndarray:
+        """The load cylinders' position difference ``y1 - y2`` [m] along ``t`` (zero
+        without cylinders; :mod:`flowdivider.analysis.sync`)."""
+        return self.Y[:, m.S_Y1] - self.Y[:, m.S_Y2]
 
     @property
     def columns(self) -> list[str]:

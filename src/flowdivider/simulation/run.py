@@ -63,7 +63,7 @@ def check_design(design: object, name: str = "design") -> ValveDesign:
 
 def check_scenario(scenario: object) -> Scenario:
     """``scenario`` as a :class:`Scenario`: None is the standard test, and a name
-    (``"standard"``, ``"rig"``, ``"ratio-step"``) is looked up with
+    (``"standard"``, ``"rig"``, ``"ratio-step"``, ``"sync"``) is looked up with
     :func:`~flowdivider.scenarios.scenario.get_scenario` (its default options).
 
     Raises
@@ -257,8 +257,8 @@ def simulate(design: ValveDesign | None = None, scenario: Scenario | None = None
     ----------
     design : ValveDesign, optional
     scenario : Scenario or str, optional
-        A scenario, or its name (``"standard"``, ``"rig"``, ``"ratio-step"``: the
-        scenario with its default options, :func:`~flowdivider.scenarios.get_scenario`).
+        A scenario, or its name (``"standard"``, ``"rig"``, ``"ratio-step"``, ``"sync"``:
+        the scenario with its default options, :func:`~flowdivider.scenarios.get_scenario`).
     backend : ``"fast"`` (compiled, default) or ``"scipy"`` (reference)
     effects : Effects, optional
         Which non-ideal effects are on (``Effects.ideal()``: the paper's ideal model).
