@@ -209,14 +209,15 @@ def test_unbuildable_parts_are_counted_not_raised(clearance_study):
 
 
 def test_ess_against_the_nominal_split_is_eq8(clearance_study):
-    """With the orifices as designed the part's own Eq. 6 split is the nominal one, so
-    the study's %E_ss (|Eq. 7 - (s1 - s2)|, from the steady flows' difference) equals the
-    run's own Eq. 8 (the two flows' deviations, window means): at a steady state
-    Q_L1 + Q_L2 = Q_s, so both are |e| (round-off and the window's 1e-9 drift)."""
+    """simulate judges a part against the designed split (Scenario.prepare leaves dA_o
+    out of it), so the study's %E_ss (|Eq. 7 - (s1 - s2)|, from the steady flows'
+    difference) equals the run's own Eq. 8 (the two flows' deviations, window means): at
+    a steady state Q_L1 + Q_L2 = Q_s, so both are |e| (round-off and the window's 1e-9
+    drift)."""
     st = clearance_study
     ok = st.ok
     np.testing.assert_allclose(st.values["ess_percent"][ok],
-                               st.values["ess_own_ratio_percent"][ok], rtol=1e-6, atol=1e-9)
+                               st.values["ess_run_percent"][ok], rtol=1e-6, atol=1e-9)
 
 
 def test_yield_against_goals(clearance_study):
@@ -325,3 +326,17 @@ def test_cli_bad_input_exits_2(argv, words, capsys):
     assert code == 2 and out == ""
     assert err.count("\n") == 1 and err.startswith("error: ") and words in err
     assert "Traceback" not in err
+
+
+def test_simulate_judges_a_mismatched_part_against_the_designed_split():
+    """A part with dA_o = 0.02 is asked for the designed 50:50 split (Scenario.prepare
+    leaves the mismatch out of the desired flows), so simulate's %E_ss moves by about
+    50 |dA_o| (1 - 2 Q_b/Q_s) = 0.98 points (docs/model.md Sec. 5.2, 16), not by the
+    0.04 points it would against the part's own Eq. 6 ratio.  The run's stuck spool sits
+    in its dead band (+-0.1 %), hence the 0.15-point tolerance."""
+    from flowdivider.design import ValveDesign
+    from flowdivider.simulation import simulate
+
+    part = ValveDesign().with_values(dA_o=0.02)
+    ess = simulate(part).metrics["ess_percent"]
+    assert abs(ess - 50 * 0.02 * (1 - 2 * 0.0173)) < 0.15

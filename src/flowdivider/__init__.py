@@ -9,6 +9,9 @@ The public API (see ``README.md``)::
     fd.simulate(design, scenario, backend="fast")         # -> SimulationResult
     fd.simulate_batch(designs, scenario)                  # many designs in one call
     fd.step_metrics(t, q_l1, q_l2, step_time, t_cum=0.2)  # paper Eqs. 7-14
+    fd.sync_test(bore2=0.04, match_areas=True)           # two cylinders in step
+    fd.tolerance_study(design, samples=200)               # a production lot
+    fd.compare_designs([("a", design_a), ("b", design_b)])
 
 Everything is SI (m, m^3/s, Pa, s, rad).
 """
@@ -64,6 +67,12 @@ _API = {
     "RunStatus": "simulation",
     "STATS_KEYS": "simulation",
     "step_metrics_batch": "analysis.metrics",
+    "sync_test": "scenarios",
+    "compare_dividers": "analysis.sync",
+    "modal_stability": "analysis.stability",
+    "tolerance_study": "studies.tolerance",
+    "Tolerance": "studies.tolerance",
+    "compare_designs": "studies.compare",
 }
 
 __all__ = sorted(_API) + ["__version__"]

@@ -42,7 +42,7 @@ _DISPLAY = {"%": (1.0, "%"), "m^3": (1e-6, "mL"), "Pa": (1e6, "MPa"), "s": (1.0,
 _FIELD_DISPLAY = {"m": (1e-6, "um"), "rad": (math.pi / 180.0, "deg"), "-": (0.01, "%")}
 #: metrics shown in the text table, in order
 _SHOWN = ("ess_percent", "error_percent", "ess_static_percent", "error_static_percent",
-          "ess_own_ratio_percent", "dynamic_error", "settling_time", "pressure_loss")
+          "ess_run_percent", "dynamic_error", "settling_time", "pressure_loss")
 #: goal objective -> (unit dimension of a --goal value, SI unit shown)
 _GOAL_UNITS = {"steady_state_error": (None, "%"), "dynamic_error": ("volume", "m^3"),
                "pressure_loss": ("pressure", "Pa")}
@@ -300,8 +300,8 @@ def _text(study, result: dict) -> str:
     lines.append(table(rows, ["metric", "unit", "nominal", "mean", "std", "p05", "p50", "p95"]))
     lines.append("  ess: %E_ss (Eq. 8) after the step against the nominal split; static: "
                  "friction free at PL_nom;")
-    lines.append("  error: signed (> 0: branch 1 gets more); own_ratio: against Eq. 6 with "
-                 "the part's own orifices (as simulate reports)")
+    lines.append("  error: signed (> 0: branch 1 gets more); ess_run: Eq. 8 as simulate "
+                 "reports it (the same split)")
     lines.append("")
     lines.append(f"failed: {study.failed} of {study.samples}"
                  + (f" (the static solve failed for {study.static_failed} parts)"

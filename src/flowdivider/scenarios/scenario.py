@@ -413,11 +413,17 @@ class Scenario:
         p = connect_loads(p, loads)
         if self.divider == "conventional":
             p = m.conventional(p)
-        sc = self._matched(p)
+        # the split the valve is asked for: Eq. 6 with the fixed orifices as designed;
+        # a manufacturing mismatch dA_o of the valve's own orifices is an error of the
+        # part, not a change of what it is asked to deliver (docs/model.md Sec. 5.2)
+        cda = float(p[m.P_AO1] / p[m.P_AO2])
+        if A_o is None:
+            cda /= (1.0 + 0.5 * d.dA_o) / (1.0 - 0.5 * d.dA_o)
+        sc = self._matched(p, cda)
         # each load sized for its own branch flow at the scenario's ratio (Eq. 6), so
         # that at any phi_frac both loads start at their pressure (paper Sec. 4 defines
         # the standard test by its load pressures)
-        s1, s2 = desired_shares(sc.phi_frac, float(p[m.P_AO1] / p[m.P_AO2]))
+        s1, s2 = desired_shares(sc.phi_frac, cda)
         q1, q2 = qs * s1, qs * s2
         rho = float(p[m.P_RHO])
         signals = sc._signals(d, loads, qs, q1, q2, rho)
@@ -435,17 +441,18 @@ class Scenario:
             u0=np.array([sg.right(0.0) for sg in signals]), step_time=sc.step_time,
             phi_frac_desired=sc.phi_frac if sc.phi_frac_after is None
             else sc.phi_frac_after,
-            cda_ratio=float(p[m.P_AO1] / p[m.P_AO2]), qs=float(qs), loads=loads)
+            cda_ratio=cda, qs=float(qs), loads=loads)
 
-    def _matched(self, p: np.ndarray) -> Scenario:
+    def _matched(self, p: np.ndarray, cda: float) -> Scenario:
         """This scenario, or with ``cylinders.match_areas`` a copy whose ``phi_frac`` is
-        the inverse of Eq. 6 at ``Q_L1/Q_L2 = A_c1/A_c2`` and the valve's ``CdA``
-        ratio ``A_o1/A_o2`` (parameters ``p``): cylinders of unequal bore then move at
-        the same speed (:func:`~flowdivider.steady.ideal_phi_frac`)."""
+        the inverse of Eq. 6 at ``Q_L1/Q_L2 = A_c1/A_c2`` and the valve's designed
+        ``CdA`` ratio ``cda`` (``A_o1/A_o2`` without a manufacturing mismatch):
+        cylinders of unequal bore then move at the same speed
+        (:func:`~flowdivider.steady.ideal_phi_frac`)."""
         if self.cylinders is None or not self.cylinders.match_areas:
             return self
         a1, a2 = self.cylinders.areas
-        phi = ideal_phi_frac(a1 / a2, float(p[m.P_AO1] / p[m.P_AO2]))
+        phi = ideal_phi_frac(a1 / a2, cda)
         return self if phi == self.phi_frac else replace(self, phi_frac=phi)
 
 

@@ -22,10 +22,11 @@ mixes the deviations' steady shift with the stick; the static one is the shift a
 
 The division errors are judged against the split the *nominal* valve is asked for
 (Eq. 6 with the nominal design's orifices): a part whose fixed orifices differ delivers
-another ratio than the one the operator set, and that is its error.  (``simulate``
-judges a part against Eq. 6 with its own orifices as built; that value is kept as
-``ess_own_ratio_percent``.)  A part that cannot be built or run is counted in
-``failed`` with its reason, never raised.
+another ratio than the one the operator set, and that is its error.  ``simulate`` judges
+a part the same way (``Scenario.prepare`` leaves the mismatch ``dA_o`` out of the
+desired split); its own Eq. 8 value, from the two flows' window means, is kept as
+``ess_run_percent``, a check on the study's Eq. 7 form.  A part that cannot be built or
+run is counted in ``failed`` with its reason, never raised.
 
 Statistics (:meth:`ToleranceStudy.to_dict`): per metric mean, sample standard deviation
 and the 5/50/95 % percentiles; the yield, the share of all samples meeting every goal of
@@ -124,8 +125,8 @@ METRICS: dict[str, tuple[str, str]] = {
     "ess_static_percent": ("%", "friction-free static %E_ss at the nominal point (both "
                                 "loads at PL_nom), against the nominal split"),
     "error_static_percent": ("%", "the same, signed"),
-    "ess_own_ratio_percent": ("%", "%E_ss of the scenario against Eq. 6 with the part's own "
-                                   "orifices, as simulate reports it"),
+    "ess_run_percent": ("%", "%E_ss of the scenario as simulate reports it (Eq. 8 from "
+                             "the two flows' window means, the designed split)"),
     "dynamic_error": ("m^3", "|E_CUDY| (Eq. 12)"),
     "settling_time": ("s", "settling time after the step"),
     "pressure_loss": ("Pa", "pressure loss, the drop across the valve in the more loaded "
@@ -464,7 +465,7 @@ def _run_metrics(summary: dict, shares: tuple[float, float]) -> dict[str, float]
     mt = summary["metrics"]
     err = float(mt["ess_conventional_percent"]) - 100.0 * (shares[0] - shares[1])
     return {"ess_percent": abs(err), "error_percent": err,
-            "ess_own_ratio_percent": float(mt["ess_percent"]),
+            "ess_run_percent": float(mt["ess_percent"]),
             "dynamic_error": abs(float(mt["ecudy"])),
             "settling_time": float(mt["settling_time"]),
             "pressure_loss": float(mt["pressure_loss"])}
