@@ -138,7 +138,13 @@ def run(args: argparse.Namespace) -> tuple[dict, str]:
         out.mkdir(parents=True, exist_ok=True)
         names = ["timeseries.csv", "metrics.json", "response.png"]
         res.to_csv(out / "timeseries.csv")
-        res.plot(out / "response.png")
+        from flowdivider.plots.response import plot_response
+
+        name = None  # the file's stem, with the overrides as typed
+        if args.design:
+            name = Path(args.design).stem + (f" with {', '.join(args.set)}" if args.set
+                                             else "")
+        plot_response(res, out / "response.png", design_name=name)
         if comparison is not None:
             from flowdivider.plots.sync_plots import plot_sync
 
