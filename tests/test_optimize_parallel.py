@@ -70,6 +70,20 @@ def test_workers_1_2_and_dask_agree(algorithm, budget, dask_cluster):
     same(serial, dask)
 
 
+def test_valve_optimisation_on_the_batch_path_agrees_on_1_and_2_workers_and_dask(
+        dask_cluster):
+    """The valve objective evaluates each round's points as one batch (the compiled core
+    on threads, in this process; one task on Dask): the same batches everywhere, so the
+    same values and the same best design, bit for bit (issue 14)."""
+    from flowdivider.studies.valve_optimization import optimize_valve
+
+    runs = [optimize_valve(algorithm="both", budget=10, seed=2, workers=w) for w in (1, 2)]
+    runs.append(optimize_valve(algorithm="both", budget=10, seed=2, scheduler=dask_cluster))
+    for other in runs[1:]:
+        assert other.best == runs[0].best
+        assert other.max_abs_lambda == runs[0].max_abs_lambda
+
+
 def test_complex_batches_on_workers_agree():
     opts = {"batch": 3}
     a = minimize(sphere, BOUNDS, budget=120, seed=5, options=opts)

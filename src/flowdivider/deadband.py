@@ -17,6 +17,7 @@ import numpy as np
 from flowdivider import model as m
 from flowdivider.errors import SolverError
 from flowdivider.physics.groove import RE_LAMINAR, BridgeRegime, groove_regime
+from flowdivider.physics.orifice import orifice_flow
 from flowdivider.sizing import size_design
 from flowdivider.steady import (
     SteadyState,
@@ -133,6 +134,18 @@ class SteadyOperatingPoint:
         return d
 
 
+def _load_flows(p: np.ndarray, y: np.ndarray, u: np.ndarray) -> tuple[float, float]:
+    """``Q_L1, Q_L2`` [m^3/s] of state ``y``: the model's load law (``model_eval``:
+    ``Cd A_L`` orifice to the back-pressure, plus a cylinder's swept flow), without
+    evaluating the rest of the model."""
+    cd, rho, pcr = p[m.P_CD], p[m.P_RHO], p[m.P_PCR]
+    q1 = orifice_flow(cd * u[m.U_AL1], y[m.S_PL1] - y[m.S_PC1], rho, pcr) \
+        + p[m.P_AC1] * y[m.S_YD1]
+    q2 = orifice_flow(cd * u[m.U_AL2], y[m.S_PL2] - y[m.S_PC2], rho, pcr) \
+        + p[m.P_AC2] * y[m.S_YD2]
+    return float(q1), float(q2)
+
+
 def loads_at_pressure(p: np.ndarray, qs: float, phi_frac: float, PL: float,
                       Pc1: float = 0.0, Pc2: float = 0.0, *, solve=None
                       ) -> tuple[np.ndarray, np.ndarray]:
@@ -155,8 +168,7 @@ def loads_at_pressure(p: np.ndarray, qs: float, phi_frac: float, PL: float,
     for _ in range(8):
         u = np.array([qs, phi_frac, flows[0] / cd1, flows[1] / cd2, Pc1, Pc2, 0.0, 0.0])
         y = (solve or static_equilibrium)(p, u, guess=y)
-        out = m.outputs(y, p, u)
-        flows = (float(out[m.O_QL1]), float(out[m.O_QL2]))
+        flows = _load_flows(p, y, u)
         if max(abs(y[m.S_PL1] / PL - 1.0), abs(y[m.S_PL2] / PL - 1.0)) < 1e-8:
             break
     return u, y

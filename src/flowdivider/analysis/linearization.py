@@ -260,16 +260,14 @@ def equilibrium(p: np.ndarray, u: np.ndarray, *, guess: np.ndarray | None = None
     when the Newton does not converge or a friction force is held (the Newton solves the
     frictionless balance only).  Both stop at scaled residuals below 1e-9
     (``tests/test_fast_core.py``: states agree to ~1e-8 relative)."""
+    from flowdivider.simulation._outputs import guesses_nb
     from flowdivider.simulation.fast import equilibrium_fast
-    from flowdivider.steady import N_ZP, _ideal_guess, static_equilibrium
+    from flowdivider.steady import static_equilibrium
 
     if friction_offset == 0.0:
-        if guess is None:
-            z = _ideal_guess(p, u)
-            guess = np.zeros(m.N_STATES)
-            guess[m.S_X] = z[0]
-            guess[m.S_PS:m.S_PB2 + 1] = z[1:1 + N_ZP]
-            guess[m.S_YD1], guess[m.S_YD2] = z[-2], z[-1]
+        if guess is None:  # the ideal-model guess, compiled (steady._ideal_guess_core)
+            guess = guesses_nb(np.asarray(p, dtype=float)[None, :],
+                               np.asarray(u, dtype=float)[None, :])[0]
         y, ok = equilibrium_fast(guess, p, u)
         if ok:
             y[m.S_V] = 0.0

@@ -53,7 +53,7 @@ from flowdivider.optimize.runlog import (  # noqa: F401 - re-exported
     key_of,
     read_log,
 )
-from flowdivider.optimize.runners import CONNECT_TIMEOUT, Runner, make_runner
+from flowdivider.optimize.runners import CONNECT_TIMEOUT, Runner, SerialRunner, make_runner
 
 #: Value given to a failed or infeasible evaluation [unit of the objective].  It must
 #: be worse than any real value (the goal-attainment objectives are of order 1-100);
@@ -103,13 +103,37 @@ class _Task:
     def __call__(self, x: np.ndarray) -> Outcome:
         t0 = time.perf_counter()
         try:
-            f = np.asarray(self.func(np.array(x, dtype=float)), dtype=float).reshape(-1)
-        except Infeasible as exc:
-            return Outcome(None, "infeasible", str(exc), time.perf_counter() - t0, exc.violation)
+            raw = self.func(np.array(x, dtype=float))
         except Exception as exc:  # noqa: BLE001 - any failure of the objective is a result
-            msg = "".join(traceback.format_exception_only(type(exc), exc)).strip()
-            return Outcome(None, "error", msg, time.perf_counter() - t0)
-        dt = time.perf_counter() - t0
+            raw = exc
+        return self.classify(raw, time.perf_counter() - t0)
+
+    def batch(self, X: list[np.ndarray]) -> list[Outcome]:
+        """Outcomes of ``func.evaluate_batch(X)`` (one call for the whole batch: see
+        :class:`Evaluator`), each classified as :meth:`__call__` would; the batch's wall
+        time is shared equally."""
+        t0 = time.perf_counter()
+        try:
+            raws = list(self.func.evaluate_batch([np.array(x, dtype=float) for x in X]))
+            if len(raws) != len(X):
+                raise ValueError(f"evaluate_batch returned {len(raws)} values for "
+                                 f"{len(X)} points")
+        except Exception as exc:  # noqa: BLE001 - the whole batch failed: each point did
+            raws = [exc] * len(X)
+        dt = (time.perf_counter() - t0) / max(len(X), 1)
+        return [self.classify(raw, dt) for raw in raws]
+
+    def classify(self, raw: Any, dt: float) -> Outcome:
+        """An :class:`Outcome` of what the objective returned or raised (``raw``)."""
+        if isinstance(raw, Infeasible):
+            return Outcome(None, "infeasible", str(raw), dt, raw.violation)
+        if isinstance(raw, BaseException):
+            msg = "".join(traceback.format_exception_only(type(raw), raw)).strip()
+            return Outcome(None, "error", msg, dt)
+        try:
+            f = np.asarray(raw, dtype=float).reshape(-1)
+        except (TypeError, ValueError) as exc:
+            return Outcome(None, "error", f"objective returned {raw!r}: {exc}", dt)
         if f.size != self.n_obj:
             what = "a scalar" if self.n_obj == 1 else f"{self.n_obj} values"
             return Outcome(None, "error", f"objective returned {f.size} values, expected {what}",
@@ -173,6 +197,14 @@ class Evaluator:
         Seconds allowed to connect to ``scheduler`` [s].
     runner : Runner, optional
         Use this runner (not closed by :meth:`close`) instead of making one.
+
+    An objective that evaluates a whole batch itself, on threads (a compiled simulation
+    core that releases the GIL), says so with ``func.in_process = True`` and a method
+    ``func.evaluate_batch(X) -> list`` whose items are what ``func(x)`` returns or the
+    exception it raises.  It is then run in this process whatever ``workers`` (a process
+    pool would only add pickling and start-up), each batch in one call; on a Dask
+    ``scheduler`` each batch is one task (the same batches, so the same values as in
+    this process); an explicit ``runner`` calls it point by point.
     """
 
     def __init__(
@@ -209,6 +241,11 @@ class Evaluator:
         self._task = _Task(func, self.n_obj)
         self._log: RunLog | None = None
         self._own_runner = runner is None
+        batches = (runner is None and bool(getattr(func, "in_process", False))
+                   and callable(getattr(func, "evaluate_batch", None)))
+        self._batched = batches
+        if batches and scheduler is None:
+            runner = SerialRunner()
         self.runner: Runner | None = runner or make_runner(self.workers, scheduler,
                                                            timeout=timeout)
         try:
@@ -286,6 +323,16 @@ class Evaluator:
         if self.runner is None:
             raise ParameterError("the evaluator is closed")
         keys = list(jobs)
+        if self._batched:  # the objective's own batch path (class docstring)
+            xs = [jobs[k][1] for k in keys]
+            try:  # here (serial runner) or as one Dask task
+                outcomes = self.runner.map(self._task.batch, [xs])[0]
+            except Exception as exc:  # noqa: BLE001 - a lost task: every point failed
+                msg = f"evaluation not completed: {type(exc).__name__}: {exc}"
+                outcomes = [Outcome(None, "error", msg, 0.0)] * len(xs)
+            for key, outcome in zip(keys, outcomes, strict=True):
+                self._finish(key, jobs[key][0], outcome)
+            return
         results = self.runner.imap(self._task, [jobs[k][1] for k in keys])
         done: set[bytes] = set()
         while True:

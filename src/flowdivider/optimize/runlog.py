@@ -7,10 +7,13 @@
 * :class:`RunLog` owns a run directory: ``config.json`` (the run's configuration,
   written atomically with :func:`flowdivider.files.write_json`) and
   ``evaluations.jsonl``, one JSON line per evaluation, appended as soon as it
-  finishes (flushed and fsynced, so a killed run loses at most the evaluations in
-  flight).  On resume it refuses a directory written with another configuration,
-  naming what differs (:func:`config_differences`), reloads the complete lines and
-  drops a torn last line left by a kill.
+  finishes and flushed to the operating system at once (a killed or interrupted
+  process loses at most the evaluations in flight), and fsynced to the disk at most
+  every :data:`FSYNC_INTERVAL` seconds and on close (a power cut loses at most that
+  long; an fsync per line cost 0.8 ms, a quarter of an evaluation).  On resume it
+  refuses a directory written with another configuration, naming what differs
+  (:func:`config_differences`), reloads the complete lines and drops a torn last line
+  left by a kill.
 * :class:`RunLock`: an OS file lock (``fcntl.flock`` on ``<out>/run.lock``) held for
   the whole run, so that a second process (or a second run in this process) on the
   same directory is refused at once instead of writing the log twice.  The OS
@@ -28,6 +31,7 @@ import contextvars
 import json
 import math
 import os
+import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TextIO
@@ -242,6 +246,10 @@ def config_differences(stored: dict[str, Any], now: dict[str, Any]) -> list[str]
     return out
 
 
+#: longest time between two fsyncs of the run log [s] (module docstring)
+FSYNC_INTERVAL = 1.0
+
+
 class RunLog:
     """The run directory ``out``: ``config.json`` and the fsynced ``evaluations.jsonl``.
 
@@ -299,6 +307,7 @@ class RunLog:
         else:
             write_json(cfg_path, self.config)
         self._fh = open(self.path, "a", encoding="utf-8")  # noqa: SIM115
+        self._synced = time.monotonic()
 
     def _discard(self, cfg_path: Path) -> None:
         """Remove the old run's configuration and log (under the lock); the files a run
@@ -308,7 +317,8 @@ class RunLog:
         self.discarded = True
 
     def append(self, key: bytes, entry: Entry) -> None:
-        """Write one evaluation as a JSON line, flushed and fsynced."""
+        """Write one evaluation as a JSON line, flushed (fsynced at most every
+        :data:`FSYNC_INTERVAL` s)."""
         if self._fh is None:
             raise ValueError(f"{self.path}: the run log is closed")
         line = {
@@ -320,13 +330,18 @@ class RunLog:
             "wall_time": entry.wall_time,
         }
         self._fh.write(json.dumps(line, allow_nan=False) + "\n")
-        self._fh.flush()
-        os.fsync(self._fh.fileno())
+        self._fh.flush()  # in the OS's hands: survives a kill of this process
+        now = time.monotonic()
+        if now - self._synced >= FSYNC_INTERVAL:
+            os.fsync(self._fh.fileno())
+            self._synced = now
 
     def close(self) -> None:
         """Close the log and release the directory's lock."""
         try:
             if self._fh is not None:
+                self._fh.flush()
+                os.fsync(self._fh.fileno())
                 self._fh.close()
                 self._fh = None
         finally:

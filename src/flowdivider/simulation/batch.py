@@ -186,6 +186,11 @@ def simulate_batch(designs: Sequence[ValveDesign], scenario: Scenario | None = N
         for idx in chunks:
             for i, prep in acc.prepare(scenario, designs, idx).items():
                 _run_reference(acc, i, prep)
+    elif len(chunks) == 1:  # nothing to overlap: no background thread (an optimiser's
+        # one-point rounds would pay ~1.5 ms of thread start and hand-over each)
+        with _short_switch_interval():
+            _fast_collect(acc, _fast_launch(acc, acc.prepare(scenario, designs, chunks[0]),
+                                            None))
     else:
         with _short_switch_interval(), ThreadPoolExecutor(max_workers=1) as bg:
             pending = None
@@ -266,7 +271,7 @@ class _Job:
 
 def _fast_launch(acc: _Collector, preps: dict[int, Prepared], executor) -> _Job | None:
     """Initial equilibria of a chunk (compiled Newton, scipy fallback), then its
-    integration and outputs submitted to ``executor``."""
+    integration and outputs submitted to ``executor`` (None: run here and now)."""
     from flowdivider.simulation._outputs import guesses_nb
     from flowdivider.simulation.fast import equilibrium_fast_batch, run_fast_batch
 
@@ -294,7 +299,7 @@ def _fast_launch(acc: _Collector, preps: dict[int, Prepared], executor) -> _Job 
     def work():
         # the chunk, then its runs that are not yet steady continued (only those)
         b = run_fast_batch(Y0[run], P[run], [p.segs for p in runs], runs[0].t_out, opt.rtol,
-                           opt.atol, parallel=opt.parallel)
+                           opt.atol, parallel=opt.parallel and len(runs) > 1)
         good = [j for j in range(len(runs)) if b.status[j] == 0]
         stats = [run_stats(n_steps=int(b.n_steps[j]), n_rejected=int(b.n_rejected[j]),
                            n_jac=int(b.n_jac[j]), n_segments=len(runs[j].segs))
@@ -306,6 +311,10 @@ def _fast_launch(acc: _Collector, preps: dict[int, Prepared], executor) -> _Job 
             done[j] = g
         return done
 
+    if executor is None:
+        done: Future = Future()
+        done.set_result(work())
+        return _Job([idx[k] for k in run], runs, done)
     return _Job([idx[k] for k in run], runs, executor.submit(work))
 
 

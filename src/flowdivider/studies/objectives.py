@@ -93,28 +93,49 @@ def evaluate_design(design: ValveDesign, scenario=None, backend: str = "fast",
     The linearisation is the conservative sliding one
     (:mod:`flowdivider.analysis.friction_linear`).
     """
+    return evaluate_designs([design], scenario, backend, temperature)[0]
+
+
+def evaluate_designs(designs, scenario=None, backend: str = "fast",
+                     temperature: float | None = None) -> list[DesignEvaluation]:
+    """:func:`evaluate_design` of many designs at once: one
+    :func:`~flowdivider.simulation.simulate_batch` (the compiled core on threads, each
+    design's summary the one ``simulate`` gives), then each design's eigenvalues
+    (:func:`~flowdivider.analysis.stability.modal_stability`).  The one path of every
+    evaluation, single or batched, so a point's value does not depend on how it was
+    evaluated (an optimisation gives the same best design serially, on threads or on
+    Dask).  A design that fails is an evaluation with ``ok`` False, never an exception.
+    """
     from flowdivider.analysis.linearization import check_temperature
     from flowdivider.analysis.stability import modal_stability
     from flowdivider.scenarios.scenario import standard_test
-    from flowdivider.simulation import simulate
+    from flowdivider.simulation import simulate_batch
 
     sc = scenario or standard_test()
     if temperature is not None:
         sc = sc.with_options(temperature=check_temperature(temperature))
-    try:
-        res = simulate(design, sc, backend=backend)
-        st = modal_stability(design, temperature=sc.temperature)
-    except (FlowDividerError, ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
-        return DesignEvaluation(ok=False, message=f"{type(exc).__name__}: {exc}")
-    m = res.metrics
-    zeta = float(np.min(st.damping_ratios)) if len(st.damping_ratios) else math.nan
-    stable = bool(st.stable and res.stable)
-    return DesignEvaluation(
-        ok=True, steady_state_error=float(m["ess_percent"]),
-        dynamic_error=abs(float(m["ecudy"])), pressure_loss=float(m["pressure_loss"]),
-        stability=zeta, stable=stable, max_real=float(np.max(np.real(st.eigenvalues))),
-        message="" if stable else "unstable (eigenvalues or sustained oscillation)",
-        metrics=m)
+    designs = list(designs)
+    batch = simulate_batch(designs, sc, backend=backend)
+    evs = []
+    for d, summary, msg in zip(designs, batch.summaries, batch.messages, strict=True):
+        if summary is None:
+            evs.append(DesignEvaluation(ok=False, message=msg))
+            continue
+        try:
+            st = modal_stability(d, temperature=sc.temperature)
+        except (FlowDividerError, ValueError, ArithmeticError, np.linalg.LinAlgError) as exc:
+            evs.append(DesignEvaluation(ok=False, message=f"{type(exc).__name__}: {exc}"))
+            continue
+        m = summary["metrics"]
+        zeta = float(np.min(st.damping_ratios)) if len(st.damping_ratios) else math.nan
+        stable = bool(st.stable and summary["stable"])
+        evs.append(DesignEvaluation(
+            ok=True, steady_state_error=float(m["ess_percent"]),
+            dynamic_error=abs(float(m["ecudy"])), pressure_loss=float(m["pressure_loss"]),
+            stability=zeta, stable=stable, max_real=float(np.max(np.real(st.eigenvalues))),
+            message="" if stable else "unstable (eigenvalues or sustained oscillation)",
+            metrics=m))
+    return evs
 
 
 def goal_spec(goals: dict | None = None, weights: dict | None = None,
@@ -206,14 +227,52 @@ class ValveObjective:
 
     def evaluate(self, x: np.ndarray) -> DesignEvaluation:
         """The design at ``x`` simulated and linearised (``ok`` False when it fails)."""
+        return self.evaluate_many([x])[0]
+
+    def evaluate_many(self, X) -> list[DesignEvaluation]:
+        """:meth:`evaluate` of every point of ``X`` through one batch
+        (:func:`evaluate_designs`); a point whose design cannot be built is an
+        evaluation with ``ok`` False.  A subclass that overrides :meth:`evaluate` alone
+        (a stand-in model) is evaluated point by point through it."""
         from flowdivider.scenarios.scenario import get_scenario
 
-        try:
-            d = self.design(x)
-        except ParameterError as exc:
-            return DesignEvaluation(ok=False, message=str(exc))
-        return evaluate_design(d, get_scenario(self.scenario_name), self.backend,
-                               temperature=self.temperature)
+        if type(self).evaluate is not _BATCHED_EVALUATE:
+            return [self.evaluate(np.asarray(x, dtype=float)) for x in X]
+        evs: list[DesignEvaluation | None] = []
+        designs, where = [], []
+        for x in X:
+            try:
+                designs.append(self.design(np.asarray(x, dtype=float)))
+                where.append(len(evs))
+                evs.append(None)
+            except ParameterError as exc:
+                evs.append(DesignEvaluation(ok=False, message=str(exc)))
+        if designs:
+            got = evaluate_designs(designs, get_scenario(self.scenario_name), self.backend,
+                                   temperature=self.temperature)
+            for i, ev in zip(where, got, strict=True):
+                evs[i] = ev
+        return evs  # type: ignore[return-value]
+
+    @property
+    def in_process(self) -> bool:
+        """The compiled backend evaluates a batch on threads in this process
+        (:class:`~flowdivider.optimize.evaluate.Evaluator`); the reference backend is
+        plain Python and needs processes for parallelism."""
+        return self.backend == "fast"
+
+    def evaluate_batch(self, X) -> list:
+        """What :meth:`__call__` returns (or the :class:`Infeasible` it raises) for
+        every point, from one batch: the optimisers' batch path."""
+        return [self._value(ev) for ev in self.evaluate_many(X)]
+
+    def _value(self, ev: DesignEvaluation):
+        v = violation(ev)
+        if v is not None:
+            return Infeasible(ev.message or "infeasible design", violation=v)
+        if self.vector:
+            return ev.vector() / np.asarray(self.spec.goals)
+        return self.spec(ev.vector())
 
     def cost(self, ev: DesignEvaluation) -> float:
         """The scalar cost of an evaluation (``PENALTY + violation`` if infeasible)."""
@@ -221,13 +280,10 @@ class ValveObjective:
         return PENALTY + v if v is not None else self.spec(ev.vector())
 
     def __call__(self, x: np.ndarray):
-        ev = self.evaluate(np.asarray(x, dtype=float))
-        v = violation(ev)
-        if v is not None:
-            raise Infeasible(ev.message or "infeasible design", violation=v)
-        if self.vector:
-            return ev.vector() / np.asarray(self.spec.goals)
-        return self.spec(ev.vector())
+        value = self._value(self.evaluate(np.asarray(x, dtype=float)))
+        if isinstance(value, Infeasible):
+            raise value
+        return value
 
     def run_config(self) -> dict:
         """Everything that decides a value, JSON-ready, for the run's configuration
@@ -258,3 +314,9 @@ class ValveObjective:
         return (f"names={list(self.names)}, scenario={self.scenario_name!r}, "
                 f"backend={self.backend!r}, spec={self.spec.to_dict()}, vector={self.vector}, "
                 f"temperature={self.temperature!r}, base={self.base!r}")
+
+
+#: :meth:`ValveObjective.evaluate` as defined here, which :meth:`~ValveObjective.
+#: evaluate_many` batches; a replaced one (a subclass's, a test's stand-in) is called
+#: point by point
+_BATCHED_EVALUATE = ValveObjective.evaluate
