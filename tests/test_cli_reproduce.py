@@ -1,6 +1,7 @@
 """``flowdivider reproduce`` run again onto the same ``--out`` (issue 12, item 3).
 
-The README's first command must work twice in a row: the report is replaced, and the
+The README's first command must work twice in a row: the report is replaced (with the
+same cylinders-in-step and tolerance results: both are deterministic), and the
 optimisation resumes its finished run when nothing that decides it changed (no new
 evaluation is logged) or starts afresh when something did
 (:func:`flowdivider.report.optimisation.prepare_run_dir`).
@@ -15,6 +16,7 @@ import pytest
 from flowdivider.cli.main import main
 from flowdivider.errors import ParameterError
 from flowdivider.optimize.runlog import read_log
+from flowdivider.report.context import QUICK_TOLERANCE_SAMPLES
 from flowdivider.report.optimisation import STAMP_NAME, prepare_run_dir
 
 STAMP = {"flowdivider": "x", "budget": 60, "seed": 1}
@@ -65,6 +67,17 @@ def test_reproduce_quick_twice_onto_one_out(tmp_path, capsys):
     assert len(read_log(out / "optimisation")) == n_logged
     assert second["optimisation"]["best"] == first["optimisation"]["best"]
     assert (out / "report.html").read_text() != "stale"  # the report was replaced
+    # the sections beyond the paper (issue 13) add their keys beside every earlier one
+    assert {"report", "table4", "table5", "trends", "calibration", "optimisation",
+            "house_of_quality", "timings", "tables", "claims", "sync",
+            "tolerance"} <= set(first)
+    assert set(first["sync"]) == {"A", "B", "C"}
+    assert set(first["sync"]["C"]["dividers"]) == {"variable", "conventional", "ideal",
+                                                   "analytic"}
+    assert first["tolerance"]["samples"] == QUICK_TOLERANCE_SAMPLES
+    # deterministic: the same loads give the same cylinders, the same seed the same parts
+    assert second["sync"] == first["sync"]
+    assert second["tolerance"]["metrics"] == first["tolerance"]["metrics"]
     # another seed decides another optimisation: it starts afresh, still exit 0
     assert main(["reproduce", "--quick", "--seed", "2", "--out", str(out), "--json"]) == 0
     capsys.readouterr()

@@ -149,7 +149,7 @@ def quick_report(tmp_path_factory):
 @needs_browser
 def test_reproduce_quick_loads_in_headless_chromium(quick_report):
     out, _ = quick_report
-    assert_loads_cleanly(out / "report.html", min_figures=9)
+    assert_loads_cleanly(out / "report.html", min_figures=12)
 
 
 @pytest.mark.slow
@@ -167,7 +167,8 @@ def test_reproduce_quick_json_keys_files_and_provenance(quick_report):
     saved = json.loads((out / "reproduce.json").read_text())
     assert saved["table4"] == d["table4"] and saved["trends"] == d["trends"]
     for name in ("ratio_curve", "standard_test", "error_areas", "eigenvalues", "hoq",
-                 "convergence", "pareto", "rig_fig9", "rig_fig13"):
+                 "convergence", "pareto", "rig_fig9", "rig_fig13", "sync_A", "sync_C",
+                 "tolerance"):
         assert (out / "figures" / f"{name}.png").read_bytes()[:8] == PNG_MAGIC, name
     text = (out / "report.html").read_text()
     for needle in ("numbers from the paper", "assumed", "Provenance", "numpy"):

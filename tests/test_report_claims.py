@@ -13,7 +13,8 @@ number in a cell, as a reader sees it), independent of the code that wrote them:
   holds, on the very numbers of that report;
 * every claim of the real sections (stability, House of Quality, a small optimisation,
   the rig tests and their disagreement) holds for the tables they print, and each
-  printed claim appears in the page; under ``-m slow`` the same for the whole
+  printed claim appears in the page (the cylinders-in-step and tolerance sections:
+  ``tests/test_report_sync_tolerance.py``); under ``-m slow`` the same for the whole
   ``reproduce --quick`` report, read from its ``reproduce.json``.
 """
 
@@ -75,6 +76,7 @@ CHECKS = {
     "same_sign": lambda w: all(sgn(x) == sgn(y) for x, y in
                                zip(w.col(), w.col(w.a["other"]), strict=True)),
     "all_abs_below": lambda w: all(abs(x) < w.a["limit"] for x in w.col()),
+    "all_abs_above": lambda w: all(abs(x) > w.a["limit"] for x in w.col()),
     "all_equal": lambda w: all(w.cell(i, w.a["column"]) == w.a["value"] for i in w.sel),
     "largest_abs_in_column": lambda w: max(
         w.sel, key=lambda i: abs(num(w.cell(i, w.a["column"])))) == w.a["row"],
@@ -132,6 +134,8 @@ CASES = [
     ("same_sign", dict(column="a", other="b"), False),
     ("all_abs_below", dict(column="b", limit=1.5, rows=[0, 1]), True),
     ("all_abs_below", dict(column="b", limit=1.5), False),
+    ("all_abs_above", dict(column="a", limit=0.4), True),
+    ("all_abs_above", dict(column="a", limit=0.5), False),
     ("all_equal", dict(column="txt", value="+F edge", rows=[0, 1]), True),
     ("all_equal", dict(column="txt", value="+F edge"), False),
     ("largest_abs_in_column", dict(column="a", row=1), True),
@@ -361,3 +365,7 @@ def test_every_claim_of_the_quick_report_holds(tmp_path):
     page = html.unescape(res.report.read_text())
     for c in saved["claims"]:
         assert c["text"] in page, c["text"]  # "" (a table's own cell) is in every page
+    # the sections beyond the paper (cylinders in step, tolerances) are checked too
+    named = {t for c in saved["claims"] for t in c["tables"]}
+    assert {"sync_dividers", "tolerance_metrics", "tolerance_yield",
+            "tolerance_drivers"} <= named

@@ -31,6 +31,7 @@ KINDS = {
     "count_sign": "exactly `count` cells of `column` over `rows` have the sign `sign`",
     "same_sign": "in every row of `rows`, `column` and `other` have the same sign",
     "all_abs_below": "every |cell| of `column` over `rows` is < limit",
+    "all_abs_above": "every |cell| of `column` over `rows` is > limit",
     "all_equal": "every cell of `column` over `rows` reads exactly `value`",
     "largest_abs_in_column": "over `rows`, row `row` has the largest |cell| of `column`",
     "top_abs_in_row": "`columns` (in that order) are the largest |cells| of row `row` "

@@ -154,6 +154,12 @@ class Report:
         self.claims.extend(claims)
         return " ".join(c.text for c in claims if c.text)
 
+    def claims_paragraph(self, items: list[Claim | str], cls: str | None = None) -> None:
+        """A paragraph of claims (recorded, :meth:`claim`; printed as their text) and
+        plain sentences, in order; a claim without text adds nothing to the page."""
+        parts = [self.claim(x) if isinstance(x, Claim) else x for x in items]
+        self.p(" ".join(t for t in parts if t), cls)
+
     def figure(self, path: Path, caption: str) -> None:
         path = Path(path)
         data = base64.b64encode(path.read_bytes()).decode("ascii")

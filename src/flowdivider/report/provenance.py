@@ -58,6 +58,7 @@ def provenance_section(ctx: Context, timings: dict[str, float]) -> None:
               classes=["", ""], left_cols=2, name="versions")
     conf = {"quick": cfg.quick, "backend": cfg.backend, "seed": cfg.seed,
             "optimisation_budget_per_algorithm": cfg.optimisation_budget(),
+            "tolerance_samples": cfg.tolerance_sample_count(),
             "workers": cfg.workers or ("1 for the optimisation (quick mode), all cores for "
                                        "the House of Quality" if cfg.quick else "all cores"),
             "design": ctx.design.to_dict()}

@@ -9,8 +9,10 @@ test (Fig. 5) and its error areas (Fig. 6), stability
 Pareto front) beside Table 3, with its convergence and bounds verdicts
 (:mod:`flowdivider.report.optimisation`); the rig experiments (Figs. 9-10, Tables 4-5,
 Fig. 13, :mod:`flowdivider.report.rig`), the disagreement and the calibration
-(:mod:`flowdivider.report.calibration`); provenance (versions, configuration,
-:mod:`flowdivider.report.provenance`).
+(:mod:`flowdivider.report.calibration`); beyond the paper, two cylinders in step on
+the valve and a conventional divider (:mod:`flowdivider.report.sync`) and the
+manufacturing-tolerance Monte Carlo (:mod:`flowdivider.report.tolerance`); provenance
+(versions, configuration, :mod:`flowdivider.report.provenance`).
 
 Output in ``out``: ``report.html`` (self-contained, figures embedded),
 ``figures/*.png``, ``reproduce.json`` (:meth:`ReproduceResult.to_dict`: besides the
@@ -54,6 +56,15 @@ class ReproduceResult:
         The paper's Sec. 5 trends, name -> reproduced (bool).
     calibration, optimisation, hoq : dict
         Summaries of the calibration, optimisation and House of Quality sections.
+    sync : dict
+        The cylinders-in-step cases (key ``A``, ``B``, ``C`` -> ``label``,
+        ``description``, ``phi_frac``, ``bore1``, ``bore2`` [m], ``match_areas``,
+        ``t_end`` [s] and ``dividers``: divider -> ``sync_error_max``,
+        ``sync_error_end``, ``time_of_max``, ``y1``, ``y2``, SI), from
+        :func:`flowdivider.report.sync.sync_section`.
+    tolerance : dict
+        The tolerance study as ``flowdivider tolerance --json`` gives it
+        (:meth:`flowdivider.studies.tolerance.ToleranceStudy.to_dict`).
     timings : dict
         Wall time of each section [s].
     tables : dict
@@ -74,11 +85,14 @@ class ReproduceResult:
     timings: dict = field(default_factory=dict)
     tables: dict = field(default_factory=dict)
     claims: list = field(default_factory=list)
+    sync: dict = field(default_factory=dict)
+    tolerance: dict = field(default_factory=dict)
 
     def to_dict(self) -> dict:
         return {"report": str(self.report), "table4": self.table4, "table5": self.table5,
                 "trends": self.trends, "calibration": self.calibration,
                 "optimisation": self.optimisation, "house_of_quality": self.hoq,
+                "sync": self.sync, "tolerance": self.tolerance,
                 "timings": self.timings, "tables": self.tables, "claims": self.claims}
 
 
@@ -188,6 +202,7 @@ def reproduce(out: str | Path = "report", *, config: ReproduceConfig | None = No
         trends=rig.trends,
         calibration=_calibration_dict(done["calibration"]),
         optimisation=done["optimisation"], hoq=hoq.to_dict(), timings=timings,
+        sync=done["sync"], tolerance=done["tolerance"],
         tables={k: t.to_dict() for k, t in rep.tables.items()},
         claims=[c.to_dict() for c in rep.resolved_claims()])
     write_json(ctx.out / "reproduce.json", result.to_dict(), indent=1)

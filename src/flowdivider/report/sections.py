@@ -29,6 +29,8 @@ from flowdivider.report.hoq import house_of_quality_section
 from flowdivider.report.model_sections import ratio_section, stability_section, standard_section
 from flowdivider.report.optimisation import STAMP_NAME, optimisation_section, prepare_run_dir
 from flowdivider.report.rig import rig_section
+from flowdivider.report.sync import sync_section
+from flowdivider.report.tolerance import tolerance_section
 
 
 @dataclass(frozen=True)
@@ -64,6 +66,12 @@ SECTIONS: tuple[Section, ...] = (
             lambda ctx, done: disagreement_section(ctx, done["rig"])),
     Section("calibration", "calibration of friction and pilot line against Tables 4-5 "
             "(Table 5's middle row held out)", lambda ctx, _: calibration_section(ctx)),
+    Section("sync", "two cylinders in step: the valve beside a conventional divider",
+            lambda ctx, _: sync_section(ctx)),
+    Section("tolerance",
+            lambda ctx: (f"manufacturing tolerances: {ctx.cfg.tolerance_sample_count()} "
+                         "parts"),
+            lambda ctx, _: tolerance_section(ctx)),
 )
 
 
