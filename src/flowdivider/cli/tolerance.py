@@ -324,15 +324,16 @@ def _text(study, result: dict) -> str:
         lines.append(f"  the nominal design itself misses {', '.join(missed)}: set the "
                      "goals the part must meet with --goal")
     lines.append("")
-    floor = result["driver_method"]["noise_floor"]
-    lines.append("drivers (first-order variance share S1, Spearman rho; S1 below "
-                 f"{floor:.2f} is noise):")
+    floor = result["driver_method"]["driver_threshold"]
+    alpha = result["driver_method"]["driver_alpha"]
+    lines.append("drivers (first-order variance share S1, Spearman rho; shown when S1 "
+                 f"exceeds {floor:.2f}, an F test at {100 * alpha:g} %):")
     rows = []
     for k in _SHOWN:
         ranked = [d for d in result["drivers"][k] if d["first_order"] is not None]
         shown = [f"{d['name']} {d['first_order']:.2f} ({_rho(d['spearman'])})"
                  for d in ranked if d["first_order"] > floor][:3]
-        rows.append([k, ", ".join(shown) or "none above the noise"])
+        rows.append([k, ", ".join(shown) or "none significant"])
     lines.append(table(rows, ["metric", "drivers"]))
     return "\n".join(lines)
 

@@ -24,6 +24,7 @@ from flowdivider.report.claims import Claim, claim, join_words
 from flowdivider.report.context import Context
 from flowdivider.report.html import Report
 from flowdivider.report.numbers import fmt, signed, with_unit
+from flowdivider.studies.tolerance import DRIVER_ALPHA, driver_threshold
 from flowdivider.units import DEG, LITRE, MPA
 
 #: names of the section's tables (claims refer to them)
@@ -48,8 +49,6 @@ GOAL_LABELS = {"steady_state_error": "%E_ss", "dynamic_error": "|E_CUDY|",
 #: statistics columns of the metrics table
 STATS = ("nominal", "mean", "std", "p05", "p50", "p95")
 MEETS, MISSES = "meets", "misses"
-#: significance of a named driver, over all tolerances of a metric (:func:`driver_threshold`)
-DRIVER_ALPHA = 0.01
 YIELD_ROW = "every goal and stable (yield)"
 
 
@@ -68,33 +67,6 @@ def _band(unit: str, band: float) -> str:
     if unit == "rad":
         return f"+-{fmt(band / DEG)} deg"
     return "+-" + with_unit(band, unit, si=False)
-
-
-def driver_threshold(n: int, bins: int, fields: int, alpha: float = DRIVER_ALPHA) -> float:
-    r"""The first-order share S1 above which a tolerance counts as a driver of a metric.
-
-    S1 is the correlation ratio of the metric over ``bins`` equal-count classes of the
-    tolerance (:func:`flowdivider.studies.tolerance.first_order_index`).  For a metric
-    independent of the tolerance, ``F = (S1/(m - 1)) / ((1 - S1)/(n - m))`` follows
-    Fisher's F with ``(m - 1, n - m)`` degrees of freedom (one-way analysis of variance
-    over the classes, normal errors), so S1 exceeds
-
-    .. math::
-        S_1^* = \frac{(m - 1) F^*}{(m - 1) F^* + n - m}
-
-    with probability ``alpha / fields``, ``F*`` its upper quantile (Bonferroni over the
-    ``fields`` tolerances, so that the leading one of an unrelated metric passes with
-    probability at most ``alpha``).  The library's noise floor ``(m - 1)/(n - 1)`` is the
-    *mean* of S1 then: an unrelated tolerance exceeds it about half the time.
-    NaN for fewer than ``bins + 1`` parts.
-    """
-    from scipy.stats import f as fisher
-
-    m, n = int(bins), int(n)
-    if n <= m or m < 2:
-        return math.nan
-    q = float(fisher.ppf(1.0 - alpha / max(1, fields), m - 1, n - m))
-    return (m - 1) * q / ((m - 1) * q + n - m)
 
 
 def metrics_table(rep: Report, study: Any, result: dict) -> list[str]:

@@ -184,6 +184,37 @@ def summary_stats(values: np.ndarray) -> dict[str, float | int | None]:
             "p50": float(p50), "p95": float(p95), "n": int(v.size)}
 
 
+#: significance of a named driver, over all tolerances of a metric (:func:`driver_threshold`)
+DRIVER_ALPHA = 0.01
+
+
+def driver_threshold(n: int, bins: int, fields: int, alpha: float = DRIVER_ALPHA) -> float:
+    r"""The first-order share S1 above which a tolerance counts as a driver of a metric.
+
+    S1 is the correlation ratio of the metric over ``bins`` equal-count classes of the
+    tolerance (:func:`first_order_index`).  For a metric
+    independent of the tolerance, ``F = (S1/(m - 1)) / ((1 - S1)/(n - m))`` follows
+    Fisher's F with ``(m - 1, n - m)`` degrees of freedom (one-way analysis of variance
+    over the classes, normal errors), so S1 exceeds
+
+    .. math::
+        S_1^* = \frac{(m - 1) F^*}{(m - 1) F^* + n - m}
+
+    with probability ``alpha / fields``, ``F*`` its upper quantile (Bonferroni over the
+    ``fields`` tolerances, so that the leading one of an unrelated metric passes with
+    probability at most ``alpha``).  The library's noise floor ``(m - 1)/(n - 1)`` is the
+    *mean* of S1 then: an unrelated tolerance exceeds it about half the time.
+    NaN for fewer than ``bins + 1`` parts.
+    """
+    from scipy.stats import f as fisher
+
+    m, n = int(bins), int(n)
+    if n <= m or m < 2:
+        return math.nan
+    q = float(fisher.ppf(1.0 - alpha / max(1, fields), m - 1, n - m))
+    return (m - 1) * q / ((m - 1) * q + n - m)
+
+
 def default_bins(n: int) -> int:
     """Bins of :func:`first_order_index` for ``n`` samples: ``round(sqrt(n))`` in [2, 50]."""
     return int(min(50, max(2, round(math.sqrt(n)))))
@@ -321,6 +352,14 @@ class ToleranceStudy:
         X = self.X[:, active]
         return {k: drivers_of(X, names, v) for k, v in self.values.items()}
 
+    def driver_threshold(self) -> float:
+        """The first-order share above which a tolerance counts as a driver
+        (:func:`driver_threshold` at this sample: an F test at :data:`DRIVER_ALPHA`,
+        Bonferroni over the toleranced fields)."""
+        n = int(np.count_nonzero(self.ok))
+        fields = sum(1 for b in self.bands if b > 0.0)
+        return driver_threshold(n, default_bins(n), fields) if n > 1 else math.nan
+
     def noise_floor(self) -> float:
         """``first_order`` of an input with no effect, about ``(bins - 1)/(n - 1)``."""
         n = int(np.count_nonzero(self.ok))
@@ -361,7 +400,9 @@ class ToleranceStudy:
                 "first_order": "variance share Var(E[metric | field])/Var(metric), "
                                "equal-count bins (Plischke et al. 2013)",
                 "bins": default_bins(int(np.count_nonzero(self.ok))),
-                "noise_floor": self.noise_floor()},
+                "noise_floor": self.noise_floor(),
+                "driver_threshold": self.driver_threshold(),
+                "driver_alpha": DRIVER_ALPHA},
             "tolerances": self.tolerance_table(),
             "distribution": self.distribution,
             "sampling": "Latin hypercube, independent fields",
