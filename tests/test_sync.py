@@ -264,6 +264,37 @@ def test_match_areas_keeps_unequal_bores_in_step():
     assert res.initial["flow_ratio"] == pytest.approx(1.46, abs=0.01)
 
 
+def test_static_match_puts_the_valve_on_its_own_ratio():
+    """match_by="static" inverts the valve's own friction-free static characteristic
+    (deadband.phi_for_ratio) instead of Eq. 6: at the angle found, the static solve
+    divides the flows as the piston areas to the root finder's 1e-7 in the angle, and
+    the cylinders end within 3 % of the 50:50 error (measured +4.0 mm against -155 mm;
+    the Eq. 6 match leaves -27.5 mm)."""
+    from flowdivider.deadband import _load_flows, loads_at_pressure, phi_for_ratio
+
+    a1, a2 = _area(0.05), _area(0.04)
+    sc = sync_test(bore2=0.04, match_areas=True, match_by="static")
+    res = simulate(TABLE3, sc)
+    p = m.build_params(TABLE3)
+    phi = phi_for_ratio(p, QS, a1 / a2, TABLE3.PL_nom)
+    u, y = loads_at_pressure(p, QS, phi, TABLE3.PL_nom)
+    q1, q2 = _load_flows(p, y, u)
+    assert q1 / q2 == pytest.approx(a1 / a2, rel=1e-5)
+    at_half = simulate(TABLE3, sync_test(bore2=0.04))
+    eq6 = simulate(TABLE3, sync_test(bore2=0.04, match_areas=True))
+    e = res.metrics["sync_error_end"]
+    assert abs(e) < 0.03 * abs(at_half.metrics["sync_error_end"])
+    assert abs(e) < 0.5 * abs(eq6.metrics["sync_error_end"])
+
+
+def test_static_match_refuses_a_ratio_out_of_reach():
+    from flowdivider.deadband import phi_for_ratio
+    from flowdivider.errors import SolverError
+
+    with pytest.raises(SolverError, match="out of reach"):
+        phi_for_ratio(m.build_params(TABLE3), QS, 50.0, TABLE3.PL_nom)
+
+
 @pytest.mark.parametrize("phi_frac", [0.3, 0.7])
 def test_conventional_ratio_is_the_fixed_orifice_ratio_whatever_phi_frac(phi_frac):
     # paper Fig. 1: the spool balances P_a1 = P_a2 (equal end areas, no bridge flow at
@@ -357,6 +388,8 @@ def test_cli_units_match_areas_text_and_figure(tmp_path, capsys):
     (("--scenario", "sync", "--bore1", "13kg"), "--bore1"),
     (("--scenario", "sync", "--bore2", "20mm"), "rod"),
     (("--scenario", "sync", "--t-end", "0.1"), "t_end"),
+    (("--scenario", "sync", "--match-by", "static"), "--match-areas"),
+    (("--scenario", "sync", "--match-areas", "--match-by", "guess"), "--match-by"),
 ])
 def test_cli_bad_options_exit_2_with_one_error_line(capsys, argv, needle):
     code = main(["simulate", *argv])

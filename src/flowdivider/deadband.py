@@ -174,6 +174,38 @@ def loads_at_pressure(p: np.ndarray, qs: float, phi_frac: float, PL: float,
     return u, y
 
 
+def phi_for_ratio(p: np.ndarray, qs: float, ratio: float, PL: float) -> float:
+    """The spool angle ``phi/phi0`` [-] at which the valve's friction-free static steady
+    state divides ``Q_L1/Q_L2 = ratio`` with both loads at ``PL`` [Pa]
+    (:func:`loads_at_pressure`): Eq. 6 inverted on the valve's own characteristic,
+    bypass and entrance losses included.  Brent's method on ``ln(Q_L1/Q_L2) - ln(ratio)``
+    (monotone in the angle) over ``phi/phi0`` in [0.02, 0.98], to 1e-7.
+
+    Raises
+    ------
+    SolverError
+        When the ratio is outside what the valve reaches over that range.
+    """
+    from scipy.optimize import brentq
+
+    from flowdivider.errors import SolverError
+
+    target = math.log(positive("ratio", ratio))
+
+    def g(phi: float) -> float:
+        u, y = loads_at_pressure(p, qs, phi, PL)
+        q1, q2 = _load_flows(p, y, u)
+        return math.log(q1 / q2) - target
+
+    lo, hi = 0.02, 0.98
+    glo, ghi = g(lo), g(hi)
+    if glo * ghi > 0.0:
+        raise SolverError(f"the valve's static ratio over phi/phi0 {lo:g}..{hi:g} is "
+                          f"{math.exp(glo + target):.4g}..{math.exp(ghi + target):.4g}; "
+                          f"Q_L1/Q_L2 = {ratio:g} is out of reach")
+    return float(brentq(g, lo, hi, xtol=1e-7))
+
+
 def steady_state(design=None, phi_frac: float = 0.5, qs: float | None = None, *,
                  temperature: float = 40.0, PL: float | None = None, effects=None,
                  A_o1: float | None = None, A_o2: float | None = None) -> SteadyOperatingPoint:

@@ -71,6 +71,10 @@ def _add_sync_args(p: argparse.ArgumentParser) -> None:
     p.add_argument("--match-areas", action="store_true",
                    help="sync: set the spool angle by the inverse of Eq. 6 so that the flows "
                         "divide as the piston areas (cylinders of unequal bore in step)")
+    p.add_argument("--match-by", choices=("eq6", "static"), default=None,
+                   help="sync, with --match-areas: eq6 (default) or static, the angle at "
+                        "which the valve's own friction-free steady state divides so "
+                        "(entrance losses and bypass included)")
 
 
 def build_scenario(args: argparse.Namespace):
@@ -104,6 +108,10 @@ def build_scenario(args: argparse.Namespace):
             if getattr(args, flag[2:], None) is not None}
     if getattr(args, "match_areas", False):
         sync["match_areas"] = True
+    if getattr(args, "match_by", None) is not None:
+        if not sync.get("match_areas"):
+            raise ParameterError("--match-by needs --match-areas")
+        sync["match_by"] = args.match_by
     if sync and name != "sync":
         raise ParameterError("--bore1, --bore2, --rod, --stroke and --match-areas apply only "
                              "to --scenario sync")

@@ -390,6 +390,11 @@ def line_volume(loads: tuple[Load, ...]) -> float:
 PL_FRAC_MAX = 2.0
 
 
+#: how ``match_areas`` sets the spool angle: the inverse of Eq. 6, or the valve's own
+#: friction-free static ratio (:class:`CylinderCircuit`)
+MATCH_BY = ("eq6", "static")
+
+
 @dataclass(frozen=True)
 class CylinderCircuit:
     """Two load cylinders on the divider's outlets and their loads (the ``sync``
@@ -403,7 +408,10 @@ class CylinderCircuit:
     (the model has one stroke and one ``V_L``); the bores may differ.
     ``match_areas``: the scenario sets the spool angle by the inverse of Eq. 6 so that
     the flows divide as the piston areas, ``Q_L1/Q_L2 = A_c1/A_c2``, and cylinders of
-    unequal bore move at the same speed (:func:`flowdivider.steady.ideal_phi_frac`).
+    unequal bore move at the same speed (:func:`flowdivider.steady.ideal_phi_frac`);
+    with ``match_by = "static"`` by the valve's own friction-free static ratio instead
+    (:func:`flowdivider.deadband.phi_for_ratio`: the bridges' entrance losses and
+    bypass pull the real ratio toward 50:50, which Eq. 6 does not know).
     """
 
     bore1: float = 0.05
@@ -420,6 +428,7 @@ class CylinderCircuit:
     PL2_frac_after: float = 1.0
     ramp_time: float = 0.8
     match_areas: bool = False
+    match_by: str = "eq6"
 
     def __post_init__(self) -> None:
         for name in ("bore1", "bore2"):
@@ -429,6 +438,9 @@ class CylinderCircuit:
                      PL_FRAC_MAX, low_open=True)
         positive("ramp_time", self.ramp_time, "s")
         of_type("match_areas", self.match_areas, bool, "True or False")
+        if self.match_by not in MATCH_BY:
+            raise ParameterError(f"match_by = {self.match_by!r} is not one of "
+                                 f"{', '.join(MATCH_BY)}")
         for b in (self.bore1, self.bore2):  # the component's own checks, named
             self._cylinder(b, Constant(0.0))
 

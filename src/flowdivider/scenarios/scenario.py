@@ -410,6 +410,12 @@ class Scenario:
         p = m.build_params(d, effects, sizing=s, A_o1=A_o, A_o2=A_o,
                            tau_load=_model_tau_load(loads, self.tau_load),
                            temperature=self.temperature)
+        # the valve with every effect and its hardware, before the loads' own parameters:
+        # what a static angle match is made on (the operator sets the angle for the real
+        # valve; a run with effects switched off keeps that angle)
+        p_valve = p if effects is None else m.build_params(
+            d, None, sizing=s, A_o1=A_o, A_o2=A_o, tau_load=_model_tau_load(loads,
+            self.tau_load), temperature=self.temperature)
         p = connect_loads(p, loads)
         if self.divider == "conventional":
             p = m.conventional(p)
@@ -419,7 +425,7 @@ class Scenario:
         cda = float(p[m.P_AO1] / p[m.P_AO2])
         if A_o is None:
             cda /= (1.0 + 0.5 * d.dA_o) / (1.0 - 0.5 * d.dA_o)
-        sc = self._matched(p, cda)
+        sc = self._matched(p_valve, cda, float(qs), d.PL_nom)
         # each load sized for its own branch flow at the scenario's ratio (Eq. 6), so
         # that at any phi_frac both loads start at their pressure (paper Sec. 4 defines
         # the standard test by its load pressures)
@@ -443,16 +449,24 @@ class Scenario:
             else sc.phi_frac_after,
             cda_ratio=cda, qs=float(qs), loads=loads)
 
-    def _matched(self, p: np.ndarray, cda: float) -> Scenario:
-        """This scenario, or with ``cylinders.match_areas`` a copy whose ``phi_frac`` is
-        the inverse of Eq. 6 at ``Q_L1/Q_L2 = A_c1/A_c2`` and the valve's designed
-        ``CdA`` ratio ``cda`` (``A_o1/A_o2`` without a manufacturing mismatch):
-        cylinders of unequal bore then move at the same speed
-        (:func:`~flowdivider.steady.ideal_phi_frac`)."""
+    def _matched(self, p: np.ndarray, cda: float, qs: float, PL: float) -> Scenario:
+        """This scenario, or with ``cylinders.match_areas`` a copy whose ``phi_frac``
+        divides the flows as the piston areas, ``Q_L1/Q_L2 = A_c1/A_c2``, so that
+        cylinders of unequal bore move at the same speed: the inverse of Eq. 6 with the
+        valve's designed ``CdA`` ratio ``cda`` (``A_o1/A_o2`` without a manufacturing
+        mismatch; :func:`~flowdivider.steady.ideal_phi_frac`), or with ``match_by =
+        "static"`` the angle at which the valve ``p`` (without its loads) divides so in
+        its friction-free static steady state at ``qs`` with both loads at ``PL``
+        (:func:`~flowdivider.deadband.phi_for_ratio`)."""
         if self.cylinders is None or not self.cylinders.match_areas:
             return self
         a1, a2 = self.cylinders.areas
-        phi = ideal_phi_frac(a1 / a2, cda)
+        if self.cylinders.match_by == "static":
+            from flowdivider.deadband import phi_for_ratio
+
+            phi = phi_for_ratio(p, qs, a1 / a2, PL)
+        else:
+            phi = ideal_phi_frac(a1 / a2, cda)
         return self if phi == self.phi_frac else replace(self, phi_frac=phi)
 
 
