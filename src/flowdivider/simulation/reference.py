@@ -22,7 +22,6 @@ from __future__ import annotations
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.integrate import solve_ivp
 
 from flowdivider import model as m
 from flowdivider.errors import SolverError
@@ -58,6 +57,8 @@ def run_reference(y0: np.ndarray, p: np.ndarray, segs: Sequence[Segment], t_out:
     SolverError
         When solve_ivp fails or a state becomes non-finite, naming the time.
     """
+    from scipy.integrate import solve_ivp  # here: the fast path's start-up need not load it
+
     atol = ATOL if atol is None else atol
     Y = np.empty((t_out.size, m.N_STATES))
     y = np.array(y0, dtype=float)
