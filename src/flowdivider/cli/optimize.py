@@ -37,8 +37,10 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
                         "runs two, so twice the budget in total)")
     p.add_argument("--seed", type=int, default=1, metavar="S")
     p.add_argument("--workers", type=int, metavar="W",
-                   help="worker processes (default: all local cores; more than the cores "
-                        "are capped, with a warning)")
+                   help="worker processes for --backend scipy (default: all local cores; "
+                        "more than the cores are capped, with a warning); the fast backend "
+                        "evaluates each round's designs as one batch on threads in this "
+                        "process, whatever W (the same results)")
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="run on an existing Dask cluster, e.g. tcp://10.0.0.5:8786 (the "
                         "scheduler runs pickled code: use only a trusted one on a private "

@@ -19,8 +19,8 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
                    help="small optimisation and calibration budgets (a couple of minutes)")
     p.add_argument("--backend", default="fast", metavar="NAME", help="fast (default) or scipy")
     p.add_argument("--workers", type=positive_int, metavar="N",
-                   help="worker processes for the optimisation (default: 1 in --quick, "
-                        "else all cores)")
+                   help="worker processes for a scipy-backend optimisation (default: 1 in "
+                        "--quick, else all cores); the fast backend batches on threads")
     p.add_argument("--seed", type=int, default=1, metavar="S", help="optimiser seed")
     p.add_argument("--budget", type=positive_int, metavar="N",
                    help="evaluations per optimiser (default 60 quick, 1500 full)")
