@@ -404,3 +404,34 @@ def test_circuit_is_reachable_by_name_with_its_options():
     sc = get_scenario("sync", bore1=0.063, PL1_frac=0.5)
     assert isinstance(sc.cylinders, CylinderCircuit)
     assert (sc.cylinders.bore1, sc.cylinders.PL1_frac) == (0.063, 0.5)
+
+
+def test_the_end_of_the_stroke_is_when_a_cylinder_reaches_its_stop():
+    """A flow source has no relief valve: once one piston is at its stop the other
+    takes the whole flow and catches up, so the error at the end of the stroke is taken
+    when the first piston reaches it (hand-made travels: cylinder 2 at 0.49 m at
+    t = 0.6 s, then cylinder 1 catching up)."""
+    from flowdivider.analysis.sync import sync_metrics
+
+    t = np.linspace(0.0, 1.0, 11)
+    y2 = np.minimum(0.49, 0.49 / 0.6 * t)
+    y1 = np.where(t <= 0.6, 0.6 * y2, 0.6 * 0.49 + (t - 0.6))
+    sm = sync_metrics(t, y1, y2, end=0.49)
+    assert sm.at_stop and sm.time_of_end == pytest.approx(0.6)
+    assert sm.sync_error_end == pytest.approx(-0.4 * 0.49)
+    assert sm.y2 == pytest.approx(0.49)
+    free = sync_metrics(t, y1, y2)  # no stop given: the record's end
+    assert not free.at_stop and free.time_of_end == 1.0
+
+
+def test_the_conventional_divider_of_unequal_bores_is_judged_at_its_stop():
+    """At 50:50 the conventional divider drives the 40 mm cylinder to its stop before the
+    record ends (the variable valve's matched angle sets the record): its end error is
+    taken there, the largest error (167 mm), not after the other cylinder caught up."""
+    from flowdivider.analysis.sync import compare_dividers
+
+    cmp = compare_dividers(TABLE3, sync_test(bore2=0.04, match_areas=True))
+    conv = cmp.rows["conventional"]
+    assert conv.at_stop and conv.time_of_end < cmp.series["conventional"][0][-1]
+    assert conv.sync_error_end == pytest.approx(-conv.sync_error_max, rel=1e-6)
+    assert not cmp.rows["variable"].at_stop

@@ -7,8 +7,11 @@ error of a record is the position difference
 .. math::
     e(t) = y_1(t) - y_2(t) \\quad [m]
 
-(> 0 when cylinder 1 leads), with ``sync_error_max = max |e|`` and ``sync_error_end =
-e(t_end)``, the value at the end of the record (signed).  :func:`sync_metrics` computes
+(> 0 when cylinder 1 leads), with ``sync_error_max = max |e|`` and ``sync_error_end``,
+the value at the end of the stroke (signed): when the leading cylinder reaches its
+rod-end stop, or at the end of the record if neither does (the supply is a flow source
+without a relief valve, so after one cylinder stops the other takes the whole flow and
+catches up: an error after that is not the divider's).  :func:`sync_metrics` computes
 them from a record; :func:`analytic_travel` is the perfect divider's travel, ``y_i =
 integral of Q_s s_i / A_ci dt`` with the shares ``s_i`` of Eq. 6 (incompressible oil,
 no spool dynamics); :func:`compare_dividers` runs the same loads on the valve, a
@@ -45,11 +48,16 @@ class SyncMetrics:
     sync_error_max : float
         ``max |y1 - y2|`` over the record [m].
     sync_error_end : float
-        ``y1 - y2`` at the end of the record [m], signed (> 0: cylinder 1 leads).
+        ``y1 - y2`` at the end of the stroke [m], signed (> 0: cylinder 1 leads).
     time_of_max : float
         When ``|y1 - y2|`` is largest [s].
     y1, y2 : float
-        Travel of each cylinder at the end of the record [m].
+        Travel of each cylinder at the end of the stroke [m].
+    time_of_end : float
+        The end of the stroke [s]: when a cylinder reached its rod-end stop, or the end
+        of the record.
+    at_stop : bool
+        Whether a cylinder reached its rod-end stop within the record.
     """
 
     sync_error_max: float
@@ -57,13 +65,22 @@ class SyncMetrics:
     time_of_max: float
     y1: float
     y2: float
+    time_of_end: float = float("nan")
+    at_stop: bool = False
 
     def to_dict(self) -> dict[str, float]:
         return asdict(self)
 
 
-def sync_metrics(t: Any, y1: Any, y2: Any) -> SyncMetrics:
-    """:class:`SyncMetrics` of the travels ``y1, y2`` [m] at times ``t`` [s].
+#: a piston within this of its rod-end stop has reached it [m] (the stops' contact is
+#: smoothed over 10 um, docs/model.md Sec. 5.1)
+STOP_REACHED = 1e-4
+
+
+def sync_metrics(t: Any, y1: Any, y2: Any, end: float = np.inf) -> SyncMetrics:
+    """:class:`SyncMetrics` of the travels ``y1, y2`` [m] at times ``t`` [s], up to the
+    first sample at which a piston is within :data:`STOP_REACHED` of the rod-end stop's
+    travel ``end`` [m] (``stroke - y0``; default none).
 
     Raises
     ------
@@ -74,10 +91,13 @@ def sync_metrics(t: Any, y1: Any, y2: Any) -> SyncMetrics:
     if not t.size or t.size != y1.size or t.size != y2.size:
         raise ParameterError(f"t, y1, y2 must have the same, non-zero length (got "
                              f"{t.size}, {y1.size}, {y2.size})")
-    e = y1 - y2
+    hit = np.flatnonzero(np.maximum(y1, y2) >= end - STOP_REACHED)
+    n = int(hit[0]) + 1 if hit.size else t.size
+    e = y1[:n] - y2[:n]
     k = int(np.argmax(np.abs(e)))
     return SyncMetrics(sync_error_max=float(abs(e[k])), sync_error_end=float(e[-1]),
-                       time_of_max=float(t[k]), y1=float(y1[-1]), y2=float(y2[-1]))
+                       time_of_max=float(t[k]), y1=float(y1[n - 1]), y2=float(y2[n - 1]),
+                       time_of_end=float(t[n - 1]), at_stop=bool(hit.size))
 
 
 def analytic_travel(t: Any, qs: Any, shares: tuple[float, float],
@@ -165,8 +185,10 @@ def compare_dividers(design: Any = None, scenario: Any = None, backend: str = "f
     p = prep.p
     t = prep.t_out
     y0, stroke = float(p[m.P_YC0]), float(p[m.P_STROKE])
+    # the perfect divider delivers the split asked for (Eq. 6 at the angle the metrics
+    # judge against: for cylinders matched to their areas, A_c1 : A_c2)
     series["analytic"] = (t, *analytic_travel(
-        t, runs["variable"].Qs, desired_shares(prep.scenario.phi_frac, prep.cda_ratio),
+        t, runs["variable"].Qs, desired_shares(prep.phi_frac_desired, prep.cda_ratio),
         (float(p[m.P_AC1]), float(p[m.P_AC2])), (-y0, stroke - y0)))
-    rows = {k: sync_metrics(*series[k]) for k in DIVIDER_ROWS}
+    rows = {k: sync_metrics(*series[k], end=stroke - y0) for k in DIVIDER_ROWS}
     return SyncComparison(rows=rows, series=series, scenario=runs["variable"].scenario)

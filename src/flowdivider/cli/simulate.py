@@ -217,10 +217,17 @@ def _sync_lines(result: dict) -> list[str]:
     def mm(v: float, sign: str = "") -> str:  # below 1 nm: a rounding of zero
         return f"{v / MM:{sign}.4g}" if abs(v) >= 1e-9 else "0"
 
+    def end(r: dict) -> str:
+        return f"{r['time_of_end']:.3g} s" + (" (a stop)" if r["at_stop"] else "")
+
     rows = [(labels[k], mm(r["sync_error_max"]), mm(r["sync_error_end"], "+"),
-             f"{r['y1'] / MM:.1f}", f"{r['y2'] / MM:.1f}") for k, r in result["sync"].items()]
-    return ["", "cylinders in step (e = y1 - y2; the same loads on each divider):",
-            table(rows, ("divider", "max |e| [mm]", "e at end [mm]", "y1 [mm]", "y2 [mm]"))]
+             f"{r['y1'] / MM:.1f}", f"{r['y2'] / MM:.1f}", end(r))
+            for k, r in result["sync"].items()]
+    return ["", "cylinders in step (e = y1 - y2; the same loads on each divider; the end "
+            "of the stroke is the end of the record, or when a cylinder reached its "
+            "stop):",
+            table(rows, ("divider", "max |e| [mm]", "e at end [mm]", "y1 [mm]", "y2 [mm]",
+                         "end of stroke"))]
 
 
 def _sync_record_line(res) -> str:

@@ -445,9 +445,20 @@ class Scenario:
             scenario=sc, design=d, sizing=s, p=p, signals=signals,
             segs=segments(signals, sc.t_end), t_out=sc.output_times(),
             u0=np.array([sg.right(0.0) for sg in signals]), step_time=sc.step_time,
-            phi_frac_desired=sc.phi_frac if sc.phi_frac_after is None
-            else sc.phi_frac_after,
+            phi_frac_desired=self._desired_angle(sc, cda),
             cda_ratio=cda, qs=float(qs), loads=loads)
+
+    def _desired_angle(self, sc: Scenario, cda: float) -> float:
+        """The angle whose Eq. 6 split the metrics judge the flows against (Eqs. 8-14):
+        the one set, the ratio step's final one, or, for cylinders matched to their
+        areas, the Eq. 6 angle of ``Q_L1/Q_L2 = A_c1/A_c2`` (the split asked for, even
+        when the valve is set by its own static ratio, ``match_by = "static"``)."""
+        if sc.phi_frac_after is not None:
+            return sc.phi_frac_after
+        if sc.cylinders is not None and sc.cylinders.match_areas:
+            a1, a2 = sc.cylinders.areas
+            return ideal_phi_frac(a1 / a2, cda)
+        return sc.phi_frac
 
     def _matched(self, p: np.ndarray, cda: float, qs: float, PL: float) -> Scenario:
         """This scenario, or with ``cylinders.match_areas`` a copy whose ``phi_frac``
@@ -467,7 +478,14 @@ class Scenario:
             phi = phi_for_ratio(p, qs, a1 / a2, PL)
         else:
             phi = ideal_phi_frac(a1 / a2, cda)
-        return self if phi == self.phi_frac else replace(self, phi_frac=phi)
+        if phi == self.phi_frac:
+            return self
+        sc = replace(self, phi_frac=phi)
+        if self.name == "sync" and self.description.startswith("two cylinders in step"):
+            from flowdivider.scenarios.sync import _sync_description  # (imports us)
+
+            sc = replace(sc, description=_sync_description(sc))  # the angle used
+        return sc
 
 
 def _plausible_flow(name: str, value: float) -> None:

@@ -90,7 +90,8 @@ def _sync_description(sc: Scenario) -> str:
     assert c is not None
     bores = (f"{c.bore1 * 1e3:g} mm bore" if c.bore1 == c.bore2 else
              f"{c.bore1 * 1e3:g} and {c.bore2 * 1e3:g} mm bores")
-    angle = (f"phi_frac {sc.phi_frac:.4g} matched to the areas (Eq. 6 inverted)"
+    how = ("the valve's static ratio" if c.match_by == "static" else "Eq. 6 inverted")
+    angle = (f"phi_frac {sc.phi_frac:.4g} matched to the areas ({how})"
              if c.match_areas else f"phi_frac = {sc.phi_frac:g}")
     return (f"two cylinders in step ({bores}, {c.rod * 1e3:g} mm rod, {c.stroke:g} m "
             f"stroke) on the {sc.divider} divider, {angle}, {_flow_text(sc.Qs)}, oil "

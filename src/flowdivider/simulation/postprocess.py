@@ -255,7 +255,8 @@ def _add_sync(preps: Sequence[Prepared], t: np.ndarray, Y: np.ndarray, metrics: 
     for r, p in enumerate(preps):
         if not has_cylinders(p.p):
             continue
-        sm = sync_metrics(t, Y[r, :, m.S_Y1], Y[r, :, m.S_Y2])
+        sm = sync_metrics(t, Y[r, :, m.S_Y1], Y[r, :, m.S_Y2],
+                          end=float(p.p[m.P_STROKE] - p.p[m.P_YC0]))
         final[r].update(y1=sm.y1, y2=sm.y2)
         if with_metrics:
             metrics[r].update(sync_error_max=sm.sync_error_max,
