@@ -175,3 +175,11 @@ def test_ratio_and_steady_refuse_an_angle_outside_their_range(capsys):
     one_error_line(capsys, ["steady", "--phi-frac", "100%"], "--phi-frac", "(0, 1)")
     one_error_line(capsys, ["ratio", "--phi-frac", "120%"], "--phi-frac", "[0, 1]")
     one_error_line(capsys, ["stability", "--x-amp", "3bar"], "--x-amp", "length")
+
+
+def test_a_negative_value_with_a_unit_is_a_value_not_an_option(capsys):
+    """argparse takes '-20degC' for an option ('expected one argument'); the CLI's parser
+    reads it as the value it is: accepted inside the range, refused naming it outside."""
+    assert parse("simulate", "--temperature", "-20degC").temperature == -20.0
+    one_error_line(capsys, ["simulate", "--qs", "-1L/min"], "--qs", "> 0")
+    one_error_line(capsys, ["simulate", "--t-end", "-1s"], "--t-end", "> 0")

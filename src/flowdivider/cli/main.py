@@ -13,10 +13,14 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import re
 import sys
 from collections.abc import Sequence
 
 from flowdivider.errors import ParameterError, SolverError
+
+#: a negative number, optionally with a unit (see :class:`_Parser`)
+_NEGATIVE_QUANTITY = re.compile(r"^-(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?\s*[A-Za-z%/^*.0-9 ]*$")
 
 COMMANDS = (
     "ratio",
@@ -35,7 +39,16 @@ COMMANDS = (
 
 
 class _Parser(argparse.ArgumentParser):
-    """argparse with the project's error convention: one ``error:`` line, exit 2."""
+    """argparse with the project's error convention: one ``error:`` line, exit 2.
+
+    A negative number with a unit (``--temperature -20degC``, ``--qs -1L/min``) is a
+    value, not an option: argparse's own test knows only bare numbers, so the value
+    reached no parser and the user read "expected one argument" instead of the range.
+    """
+
+    def __init__(self, *args, **kwargs) -> None:
+        super().__init__(*args, **kwargs)
+        self._negative_number_matcher = _NEGATIVE_QUANTITY
 
     def error(self, message: str) -> None:  # type: ignore[override]
         raise ParameterError(f"{self.prog}: {message}")
