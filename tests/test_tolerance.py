@@ -186,19 +186,21 @@ def test_first_order_index_closed_forms():
 # ------------------------------------------------------------------ failures, yield
 @pytest.fixture(scope="module")
 def clearance_study():
-    """ddelta_1 +-4 um (uniform) on delta = 3 um: some parts have no clearance."""
-    return tolerance_study(tolerances={"ddelta_1": Tolerance(4e-6)}, samples=12, seed=4,
+    """V_b0 +-1.5e-6 m^3 (uniform) on 2e-6: a part whose end chamber the stroke could
+    empty (V_b0 <= pi r^2 x_stop = 0.83e-6 m^3) cannot be built (ValveDesign refuses it;
+    a clearance band that crosses zero is refused up front, see below)."""
+    return tolerance_study(tolerances={"V_b0": Tolerance(1.5e-6)}, samples=12, seed=7,
                            dist="uniform")
 
 
 def test_unbuildable_parts_are_counted_not_raised(clearance_study):
     st = clearance_study
-    # ValveDesign refuses delta + ddelta_1 <= 0: exactly the parts below -3 um
-    refused = st.X[:, 0] <= -3e-6
+    d = ValveDesign()
+    refused = st.X[:, 0] <= math.pi * d.r**2 * d.x_stop  # exactly these parts
     assert 0 < refused.sum() < st.samples
     assert st.failed == int(refused.sum())
     assert [f["sample"] for f in st.failures] == list(np.flatnonzero(refused))
-    assert all(f["stage"] == "design" and "leaves no clearance" in f["message"]
+    assert all(f["stage"] == "design" and "swept volume" in f["message"]
                for f in st.failures)
     assert np.all(np.isnan(st.values["ess_percent"][refused]))
     assert not st.good[refused].any()  # a failed part is a bad part
@@ -340,3 +342,22 @@ def test_simulate_judges_a_mismatched_part_against_the_designed_split():
     part = ValveDesign().with_values(dA_o=0.02)
     ess = simulate(part).metrics["ess_percent"]
     assert abs(ess - 50 * 0.02 * (1 - 2 * 0.0173)) < 0.15
+
+
+def test_a_clearance_band_that_closes_the_gap_is_refused_up_front():
+    """delta = 3 um: ddelta_1 +-5 um would close side 1's clearance for some parts, and
+    with delta itself +-10 % so would +-2.9 um (3 - 0.3 - 2.9 < 0): refused before any
+    run, naming the band."""
+    with pytest.raises(ParameterError, match="ddelta_1 = \\+-5e-06 m"):
+        tolerance_study(tolerances={"ddelta_1": Tolerance(5e-6)}, samples=4)
+    with pytest.raises(ParameterError, match="reaches -2e-07 m"):
+        tolerance_study(tolerances={"ddelta_1": Tolerance(2.9e-6),
+                                    "delta": Tolerance(0.1, relative=True)}, samples=4)
+
+
+def test_too_few_parts_give_no_variance_shares(capsys):
+    """Two parts: one per class, every share would be 1; shares None, the text says why."""
+    st = tolerance_study(samples=2, static=False)
+    assert all(r["first_order"] is None for rows in st.drivers().values() for r in rows)
+    code, out, _ = run_cli(capsys, "tolerance", "--samples", "2", "--no-static")
+    assert code == 0 and "too few parts" in out

@@ -307,7 +307,8 @@ def _text(study, result: dict) -> str:
                  + (f" (the static solve failed for {study.static_failed} parts)"
                     if study.static_failed else ""))
     for reason, count in list(result["failure_reasons"].items())[:5]:
-        lines.append(f"  {count} x {reason}")
+        lines.append(f"  {count} x {result['failure_examples'].get(reason, reason)}"
+                     + (" (the first; the others alike)" if count > 1 else ""))
     goals = result["goals"]
     passes = result["goal_pass_percent"]
     parts = []
@@ -326,6 +327,10 @@ def _text(study, result: dict) -> str:
     lines.append("")
     floor = result["driver_method"]["driver_threshold"]
     alpha = result["driver_method"]["driver_alpha"]
+    if not (floor is not None and math.isfinite(floor)):
+        lines.append(f"drivers: too few parts ({study.samples - study.failed}) for a "
+                     "variance share; give --samples 30 or more")
+        return "\n".join(lines)
     lines.append("drivers (first-order variance share S1, Spearman rho; shown when S1 "
                  f"exceeds {floor:.2f}, an F test at {100 * alpha:g} %):")
     rows = []

@@ -346,11 +346,19 @@ class ToleranceStudy:
                     "unit": METRICS[k][0]} for k, v in self.values.items()}
 
     def drivers(self) -> dict[str, list[dict]]:
-        """Metric -> :func:`drivers_of` ranking of the toleranced fields with a band."""
+        """Metric -> :func:`drivers_of` ranking of the toleranced fields with a band;
+        with too few parts for a variance share (no more than its classes: every share
+        would be 1) the shares are None."""
         active = [j for j, b in enumerate(self.bands) if b > 0.0]
         names = tuple(self.names[j] for j in active)
         X = self.X[:, active]
-        return {k: drivers_of(X, names, v) for k, v in self.values.items()}
+        out = {k: drivers_of(X, names, v) for k, v in self.values.items()}
+        n = int(np.count_nonzero(self.ok))
+        if n <= default_bins(n):
+            for rows in out.values():
+                for r in rows:
+                    r["first_order"] = None
+        return out
 
     def driver_threshold(self) -> float:
         """The first-order share above which a tolerance counts as a driver
@@ -380,9 +388,11 @@ class ToleranceStudy:
         ``tolerances``, ``goals``, ``goal_pass_percent``, ``failures``, ..."""
         passes = self.passes()
         reasons: dict[str, int] = {}
+        examples: dict[str, str] = {}
         for f in self.failures:  # the same reason with other numbers counts as one
             key = f"{f['stage']}: {_NUMBER.sub('#', f['message'])}"
             reasons[key] = reasons.get(key, 0) + 1
+            examples.setdefault(key, f"{f['stage']}: {f['message']}")
         return {
             "samples": self.samples, "failed": self.failed,
             "static_failed": self.static_failed,
@@ -409,6 +419,7 @@ class ToleranceStudy:
             "seed": self.seed, "scenario": self.scenario, "backend": self.backend,
             "metric_descriptions": {k: v[1] for k, v in METRICS.items()},
             "failures": list(self.failures[:MAX_LISTED_FAILURES]),
+            "failure_examples": examples,
             "failure_reasons": reasons,  # numbers shown as '#'; in full in failures
         }
 
@@ -462,6 +473,16 @@ def _check_bands(design: ValveDesign, tolerances: Mapping[str, Tolerance]
         names.append(n)
         nominal.append(v)
         bands.append(b)
+    band = dict(zip(names, bands, strict=True))
+    for side in ("ddelta_1", "ddelta_2"):  # the clearance must stay open over the band
+        low = (design.delta - band.get("delta", 0.0)
+               + getattr(design, side) - band.get(side, 0.0))
+        if side in band and low <= 0.0:
+            raise ParameterError(
+                f"tolerance {side} = +-{band[side]:g} m: with delta = {design.delta:g} m"
+                + (f" +- {band['delta']:g} m" if "delta" in band else "")
+                + f" the side's clearance delta + {side} reaches {low:g} m; its band must "
+                  "keep it > 0")
     return tuple(names), tuple(nominal), tuple(bands)
 
 
