@@ -301,7 +301,7 @@ def set_cylinders(p: np.ndarray, A_c: tuple[float, float], mass: tuple[float, fl
     ``V_L + A_c y``, and the piston obeys Newton's law (docs/model.md Sec. 5.1)
 
     .. math::
-        m_c \ddot y = A_c P_L - F(t) - B \dot y - F_c 	anh(\dot y / v_{cc}) + F_{stop}
+        m_c \ddot y = A_c P_L - F(t) - B \dot y - F_c \tanh(\dot y / v_{cc}) + F_{stop}
 
     with end stops at ``y = -y0`` (the cap end) and ``y = stroke - y0`` [m]: ``y`` is
     the travel from the start position, ``y0`` from the cap end.

@@ -129,6 +129,15 @@ def add_design_args(p: argparse.ArgumentParser) -> None:
                         "dimension (r=13.3mm, dPt=79bar); repeatable")
 
 
+def _sets_anything(path) -> bool:
+    """Whether a (valid) design TOML file assigns any value, top level or ``[design]``."""
+    import tomllib
+    from pathlib import Path
+
+    data = tomllib.loads(Path(path).read_text(encoding="utf-8"))
+    return bool(data.get("design", data))
+
+
 def load_design(args: argparse.Namespace):
     from flowdivider.design import ValveDesign
 
@@ -136,6 +145,9 @@ def load_design(args: argparse.Namespace):
     if path:
         check_input_file(path, "--design")  # a regular file within the size cap
     d = ValveDesign.from_toml(path) if path else ValveDesign()
+    if path and d == ValveDesign() and not _sets_anything(path):
+        print(f"note: --design {path} sets no parameter; the paper's Table 3 design is "
+              "used", file=sys.stderr)
     return d.with_overrides(getattr(args, "set", []))
 
 
