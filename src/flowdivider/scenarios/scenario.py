@@ -333,7 +333,8 @@ class Scenario:
 
         ``design_changes`` first, then ``volume_factor`` on that design's ``V_s, V_a,
         V_L`` and a pilot line of ``pilot_fraction`` times its own groove resistance:
-        the plumbing is relative to the design, so each candidate runs on its own.
+        the plumbing is relative to the design, so each candidate runs on its own; and
+        the cylinders' hoses on ``V_L`` (the model's one load-line volume).
         """
         d = design.with_values(**dict(self.design_changes)) if self.design_changes else design
         rel: dict[str, float] = {}
@@ -342,6 +343,9 @@ class Scenario:
             rel.update(V_s=d.V_s * f, V_a=d.V_a * f, V_L=d.V_L * f)
         if self.pilot_fraction is not None:
             rel["R_pilot"] = self.pilot_fraction * size_design(d).R_g
+        extra = line_volume(self.loads(d))  # a cylinder's hose (0 for other loads)
+        if extra > 0.0:
+            rel["V_L"] = rel.get("V_L", d.V_L) + extra
         return d.with_values(**rel) if rel else d
 
     def loads(self, design: ValveDesign) -> tuple[Load, Load]:
@@ -399,9 +403,6 @@ class Scenario:
         """
         d = self.hardware(design or ValveDesign())
         loads = self.loads(d)
-        extra = line_volume(loads)  # a cylinder's hose: the model's one V_L grows
-        if extra > 0.0:
-            d = d.with_values(V_L=d.V_L + extra)
         s = size_design(d)
         qs = d.Qs_nom if self.Qs is None else self.Qs
         A_o = None
