@@ -311,16 +311,26 @@ def _load_flows(Y, p, U):
 
 
 def _scipy_reference(s, method):
-    Y = np.empty((s["t_out"].size, model.N_STATES))
+    # the (absent) cylinders' inert states held out, as the reference backend does
+    # (model.active_states: scipy's difference Jacobian misjudges a column that never
+    # changes)
+    idx = model.active_states(s["p"])
+    Y = np.tile(s["y0"], (s["t_out"].size, 1))
     y = s["y0"].copy()
+
+    def f(t, yy, u):
+        full = y.copy()
+        full[idx] = yy
+        return model.rhs(full, s["p"], u)[idx]
+
     for seg, u in zip(s["segs"], (s["u0"], s["u1"]), strict=True):
         sel = (s["t_out"] >= seg.t0) & (s["t_out"] <= seg.t1)
-        sol = solve_ivp(lambda t, yy, u=u: model.rhs(yy, s["p"], u), (seg.t0, seg.t1), y,
-                        method=method, rtol=1e-8, atol=1e-8 * model.STATE_SCALE,
+        sol = solve_ivp(lambda t, yy, u=u: f(t, yy, u), (seg.t0, seg.t1), y[idx],
+                        method=method, rtol=1e-8, atol=1e-8 * model.STATE_SCALE[idx],
                         t_eval=s["t_out"][sel])
         assert sol.status == 0, sol.message
-        Y[sel] = sol.y.T
-        y = sol.y[:, -1]
+        Y[np.ix_(sel, idx)] = sol.y.T
+        y[idx] = sol.y[:, -1]
     return Y
 
 
