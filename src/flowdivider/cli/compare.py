@@ -45,7 +45,8 @@ def register(sub: argparse._SubParsersAction, parents: list) -> None:
                                    "stick band side by side.")
     p.add_argument("files", nargs="+", metavar="FILE.toml", help="design files (TOML)")
     p.add_argument("--scenario", default="standard", metavar="NAME",
-                   help="standard (paper Sec. 4, default), rig (Sec. 5), ratio-step")
+                   help="standard (paper Sec. 4, default), rig (Sec. 5), ratio-step, sync "
+                        "(two cylinders in step, its defaults)")
     p.add_argument("--set", metavar="NAME=VALUE", action="append", default=[],
                    help="override a parameter of every design: SI, or with a unit "
                         "(r=13.3mm); repeatable")
@@ -151,7 +152,7 @@ _METRIC_ROWS = (
     ("settling time", "settling_time", "s", 1.0),
     ("pressure loss, end of run", "pressure_loss", "MPa", MPA),
     ("sync error, largest", "sync_error_max", "mm", MM),
-    ("sync error, end of run", "sync_error_end", "mm", MM),
+    ("sync error, end of stroke", "sync_error_end", "mm", MM),
 )
 
 
@@ -162,8 +163,10 @@ def rows(cmp) -> list[tuple[str, ...]]:
     for label, key, unit, scale in _METRIC_ROWS:
         if any(key in d.metrics for d in ds) or key in ("ess_percent", "pressure_loss"):
             out.append((label, unit, *(_num(d.metrics.get(key), scale) for d in ds)))
+    moving = cmp.scenario.cylinders is not None  # cylinders never settle: no verdict
     out += [
-        ("steady at the end of the run", "", *(_yes(d.steady) for d in ds)),
+        ("steady at the end of the run", "",
+         *(("n/a (cylinders move)" if moving else _yes(d.steady)) for d in ds)),
         ("no sustained oscillation (run)", "", *(_yes(d.simulation_stable) for d in ds)),
         ("stable (eigenvalues)", "", *(_yes(d.stable) for d in ds)),
         ("stable (Routh-Hurwitz)", "", *(_yes(d.routh_hurwitz_stable) for d in ds)),
@@ -193,8 +196,9 @@ def _text(cmp) -> list[str]:
              "",
              table(rows(cmp), ("quantity", "unit", *cmp.names))]
     diff = cmp.differing_parameters()
-    lines += ["", ("design parameters that differ: " + ", ".join(diff)) if diff else
-              "the designs have the same parameters"]
+    if len(cmp.designs) > 1:
+        lines += ["", ("design parameters that differ: " + ", ".join(diff)) if diff else
+                  "the designs have the same parameters"]
     for d in cmp.designs:
         lines += [f"{d.name}: {m}" for m in d.messages]
     return lines
