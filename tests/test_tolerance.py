@@ -361,3 +361,24 @@ def test_too_few_parts_give_no_variance_shares(capsys):
     assert all(r["first_order"] is None for rows in st.drivers().values() for r in rows)
     code, out, _ = run_cli(capsys, "tolerance", "--samples", "2", "--no-static")
     assert code == 0 and "too few parts" in out
+
+
+def test_the_adjusted_share_removes_the_correlation_ratios_bias():
+    """For y independent of x the correlation ratio over m classes averages (m-1)/(n-1)
+    (0.091 at n = 100, m = 10); Kelley's epsilon squared averages 0 (floored at 0 it
+    is then small and positive: under 0.02 here, 400 repetitions), and an exact
+    dependence keeps its share (y = x: 1 - 1/m^2 = 0.99 -> 0.99)."""
+    from flowdivider.studies.tolerance import adjusted_share
+
+    rng = np.random.default_rng(11)
+    raw, adj = [], []
+    for _ in range(400):
+        x, y = rng.random(100), rng.random(100)
+        s1 = first_order_index(x, y, bins=10)
+        raw.append(s1)
+        adj.append(adjusted_share(s1, 100, 10))
+    assert np.mean(raw) == pytest.approx(9 / 99, rel=0.1)
+    assert np.mean(adj) < 0.02
+    x = rng.random(100)
+    assert adjusted_share(first_order_index(x, x, bins=10), 100, 10) > 0.98
+    assert adjusted_share(None, 100, 10) is None and adjusted_share(0.5, 10, 10) is None

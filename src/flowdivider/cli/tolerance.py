@@ -336,7 +336,8 @@ def _text(study, result: dict) -> str:
     rows = []
     for k in _SHOWN:
         ranked = [d for d in result["drivers"][k] if d["first_order"] is not None]
-        shown = [f"{d['name']} {d['first_order']:.2f} ({_rho(d['spearman'])})"
+        shown = [f"{d['name']} {d['first_order']:.2f}, bias removed "
+                 f"{d['first_order_adjusted']:.2f} ({_rho(d['spearman'])})"
                  for d in ranked if d["first_order"] > floor][:3]
         rows.append([k, ", ".join(shown) or "none significant"])
     lines.append(table(rows, ["metric", "drivers"]))

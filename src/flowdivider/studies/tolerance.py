@@ -242,6 +242,16 @@ def first_order_index(x: np.ndarray, y: np.ndarray, bins: int | None = None) -> 
     return float(between / total)
 
 
+def adjusted_share(s1: float | None, n: int, bins: int) -> float | None:
+    """The correlation ratio corrected for its sampling bias (Kelley's epsilon squared,
+    Kelley 1935, "An unbiased correlation ratio measure", PNAS 21):
+    ``1 - (1 - S1)(n - 1)/(n - m)``, about 0 for an input with no effect (where S1 is
+    about ``(m - 1)/(n - 1)``); floored at 0.  None when S1 is, or ``n <= m``."""
+    if s1 is None or n <= bins:
+        return None
+    return max(0.0, 1.0 - (1.0 - s1) * (n - 1) / (n - bins))
+
+
 def _spearman(x: np.ndarray, y: np.ndarray) -> float | None:
     from scipy.stats import spearmanr
 
@@ -253,14 +263,19 @@ def _spearman(x: np.ndarray, y: np.ndarray) -> float | None:
 
 def drivers_of(X: np.ndarray, names: tuple[str, ...], y: np.ndarray) -> list[dict]:
     """Per toleranced field: ``spearman`` (rank correlation with ``y``) and
-    ``first_order`` (:func:`first_order_index`) over the samples where ``y`` is finite,
-    ranked by ``first_order``, then ``|spearman|`` (None last)."""
+    ``first_order`` (:func:`first_order_index`) and ``first_order_adjusted``
+    (:func:`adjusted_share`, its bias removed: the size of an effect, where
+    ``first_order`` with :func:`driver_threshold` says whether there is one) over the
+    samples where ``y`` is finite, ranked by ``first_order``, then ``|spearman|`` (None
+    last)."""
     ok = np.isfinite(y)
+    n_ok = int(np.count_nonzero(ok))
     rows = []
     for j, n in enumerate(names):
         x = X[ok, j]
-        rows.append({"name": n, "spearman": _spearman(x, y[ok]),
-                     "first_order": first_order_index(x, y[ok])})
+        s1 = first_order_index(x, y[ok])
+        rows.append({"name": n, "spearman": _spearman(x, y[ok]), "first_order": s1,
+                     "first_order_adjusted": adjusted_share(s1, n_ok, default_bins(n_ok))})
 
     def key(r: dict) -> tuple:
         s1, rho = r["first_order"], r["spearman"]
@@ -357,7 +372,7 @@ class ToleranceStudy:
         if n <= default_bins(n):
             for rows in out.values():
                 for r in rows:
-                    r["first_order"] = None
+                    r["first_order"] = r["first_order_adjusted"] = None
         return out
 
     def driver_threshold(self) -> float:
