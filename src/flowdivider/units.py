@@ -166,3 +166,27 @@ def _dimension_noun(dimensionality: Any) -> str:
         if dimensionality == ureg.get_dimensionality(dims):
             return noun
     return f"a quantity of dimension {dimensionality}"
+
+
+def engineering_unit(value: float, unit: str, volume: str = "mL"
+                     ) -> tuple[float, str] | None:
+    """The unit a valve engineer reads ``value`` [SI ``unit``] in: ``(SI per unit,
+    name)``, or None when SI is that unit (or ``value`` is zero or not finite): mm or um
+    for lengths, mm^2, ``volume`` (mL or cm^3, the same size) for volumes, L/min for
+    flows, GPa, MPa or kPa for pressures, mPa s, deg, mm/s, N/um and N s/mm.  The one
+    table of ``flowdivider design show`` and the report."""
+    if value == 0.0 or not math.isfinite(value):
+        return None
+    a = abs(value)
+    return {
+        "m": (UM, "um") if a < 1e-4 else (MM, "mm"),
+        "m^2": (MM2, "mm^2"),
+        "m^3": (LITRE * 1e-3, volume),
+        "m^3/s": (LPM, "L/min"),
+        "Pa": ((1e9, "GPa") if a >= 1e9 else (MPA, "MPa") if a >= 1e5 else (1e3, "kPa")),
+        "Pa s": (1e-3, "mPa s"),
+        "rad": (DEG, "deg"),
+        "m/s": (MM, "mm/s"),
+        "N/m": (1e6, "N/um"),
+        "N s/m": (1e3, "N s/mm"),
+    }.get(unit)

@@ -46,6 +46,17 @@ def finite_float(text: str) -> float:
     return v
 
 
+def seed(text: str) -> int:
+    """argparse ``type=``: a random seed, a whole number >= 0."""
+    try:
+        v = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be a whole number >= 0")
+    return v
+
+
 def positive_float(text: str) -> float:
     v = finite_float(text)
     if v <= 0:

@@ -26,7 +26,6 @@ from pathlib import Path
 
 from flowdivider.cli._common import ParameterError, add_design_args, load_design, table
 from flowdivider.design import ValveDesign
-from flowdivider.units import DEG, LPM, MM, MM2, MPA, UM
 
 
 def register(sub: argparse._SubParsersAction, parents: list[argparse.ArgumentParser]) -> None:
@@ -96,21 +95,9 @@ def _write_atomic(path: Path, text: str) -> None:
 
 def engineering(value: float, unit: str) -> str:
     """``value`` [SI ``unit``] in the unit a valve engineer reads, or "" if SI is it."""
-    if value == 0.0:
-        return ""
-    a = abs(value)
-    conv = {
-        "m": (UM, "um") if a < 1e-4 else (MM, "mm"),
-        "m^2": (MM2, "mm^2"),
-        "m^3": (1e-6, "cm^3"),
-        "m^3/s": (LPM, "L/min"),
-        "Pa": ((1e9, "GPa") if a >= 1e9 else (MPA, "MPa") if a >= 1e5 else (1e3, "kPa")),
-        "Pa s": (1e-3, "mPa s"),
-        "rad": (DEG, "deg"),
-        "m/s": (MM, "mm/s"),
-        "N/m": (1e6, "N/um"),
-        "N s/m": (1e3, "N s/mm"),
-    }.get(unit)
+    from flowdivider.units import engineering_unit
+
+    conv = engineering_unit(value, unit, volume="cm^3")
     return f"{value / conv[0]:.4g} {conv[1]}" if conv else ""
 
 

@@ -25,19 +25,10 @@ from flowdivider.cli._common import (
     load_design,
     positive_float,
     positive_int,
+    seed,
     write_json,
 )
 from flowdivider.errors import ParameterError
-
-
-def _seed(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be a whole number >= 0")
-    return v
 
 
 def register(subparsers, parents) -> None:
@@ -67,7 +58,7 @@ def register(subparsers, parents) -> None:
                    help="simulation backend (default fast)")
     p.add_argument("--workers", type=positive_int, default=None, metavar="N",
                    help="worker processes (default: every core)")
-    p.add_argument("--seed", type=_seed, default=1, metavar="S",
+    p.add_argument("--seed", type=seed, default=1, metavar="S",
                    help="seed of the Morris/Sobol' samples (default 1)")
     p.add_argument("--n", type=positive_int, default=None, metavar="N",
                    help=f"Morris trajectories (default {DEFAULT_N['morris']}) or Sobol' base "

@@ -27,6 +27,7 @@ from flowdivider.cli._common import (
     fraction,
     load_design,
     quantity,
+    seed,
     table,
     write_json,
 )
@@ -46,16 +47,6 @@ _SHOWN = ("ess_percent", "error_percent", "ess_static_percent", "error_static_pe
 #: goal objective -> (unit dimension of a --goal value, SI unit shown)
 _GOAL_UNITS = {"steady_state_error": (None, "%"), "dynamic_error": ("volume", "m^3"),
                "pressure_loss": ("pressure", "Pa")}
-
-
-def _seed(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be a whole number >= 0")
-    return v
 
 
 def _samples(text: str) -> int:
@@ -85,7 +76,7 @@ def register(subparsers, parents) -> None:
                     "the spread.")
     p.add_argument("--samples", type=_samples, default=200, metavar="N",
                    help="parts drawn (default 200; 2 to 20000)")
-    p.add_argument("--seed", type=_seed, default=1, metavar="S",
+    p.add_argument("--seed", type=seed, default=1, metavar="S",
                    help="seed of the sample (default 1): the same seed gives the same parts")
     p.add_argument("--tol", action="append", default=[], metavar="NAME=+-VALUE",
                    help="tolerance band of a design parameter: +-VALUE (or ±VALUE) in SI, "

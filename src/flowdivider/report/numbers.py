@@ -14,8 +14,6 @@ from __future__ import annotations
 
 import math
 
-from flowdivider.units import DEG, LITRE, LPM, MM, MM2, MPA, UM
-
 #: significant figures of every computed number in the report
 DIGITS = 3
 
@@ -58,21 +56,9 @@ def engineering(value: float, unit: str) -> tuple[float, str] | None:
     The same choices as ``flowdivider design show`` (mm or um for lengths, MPa or kPa
     for pressures, L/min for flows, mL for volumes, deg for angles).
     """
-    if value == 0.0 or not math.isfinite(value):
-        return None
-    a = abs(value)
-    conv = {
-        "m": (UM, "um") if a < 1e-4 else (MM, "mm"),
-        "m^2": (MM2, "mm^2"),
-        "m^3": (LITRE * 1e-3, "mL"),
-        "m^3/s": (LPM, "L/min"),
-        "Pa": ((1e9, "GPa") if a >= 1e9 else (MPA, "MPa") if a >= 1e5 else (1e3, "kPa")),
-        "Pa s": (1e-3, "mPa s"),
-        "rad": (DEG, "deg"),
-        "m/s": (MM, "mm/s"),
-        "N/m": (1e6, "N/um"),
-        "N s/m": (1e3, "N s/mm"),
-    }.get(unit)
+    from flowdivider.units import engineering_unit
+
+    conv = engineering_unit(value, unit, volume="mL")
     return (value / conv[0], conv[1]) if conv else None
 
 
