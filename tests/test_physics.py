@@ -298,3 +298,14 @@ def test_smooth_helpers():
     assert smooth_ramp(-10.0, 1e-3) == pytest.approx(0.0, abs=1e-7)
     assert smooth_step(0.0, 1.0) == 0.5
     assert smooth_step(50.0, 1.0) == pytest.approx(1.0)
+
+
+def test_cylinder_friction_is_viscous_plus_coulomb_and_odd():
+    """B yd + F_c tanh(yd/v_c): at 0.25 m/s (250 v_c) the Coulomb part is F_c to
+    tanh(250) = 1 - 1e-217; the law is odd in the speed and 0 at rest."""
+    from flowdivider.physics import cylinder_friction
+
+    assert cylinder_friction(0.25, 2000.0, 200.0, 1e-3) == pytest.approx(2000 * 0.25 + 200)
+    assert cylinder_friction(-0.25, 2000.0, 200.0, 1e-3) == \
+        -cylinder_friction(0.25, 2000.0, 200.0, 1e-3)
+    assert cylinder_friction(0.0, 2000.0, 200.0, 1e-3) == 0.0

@@ -36,6 +36,7 @@ from flowdivider.design import ValveDesign
 from flowdivider.fluid import DEFAULT_OIL, RATED_TEMPERATURE
 from flowdivider.physics import (
     annular_leakage_conductance,
+    cylinder_friction,
     flow_force,
     lugre_bristle_rate,
     lugre_force,
@@ -449,7 +450,7 @@ def model_eval(y, p, u, dy, out):
     if Ac1 > 0.0:
         yd = y[S_YD1]
         dy[S_Y1] = yd
-        dy[S_YD1] = (Ac1 * PL1 - u[U_F1] - p[P_BC1] * yd - p[P_FCC1] * math.tanh(yd / p[P_VCC])
+        dy[S_YD1] = (Ac1 * PL1 - u[U_F1] - cylinder_friction(yd, p[P_BC1], p[P_FCC1], p[P_VCC])
                      + stop_force(y[S_Y1] - centre, yd, half, p[P_KCS], p[P_CCS], EPS_CSTOP)
                      ) / p[P_MC1]
     else:
@@ -458,7 +459,7 @@ def model_eval(y, p, u, dy, out):
     if Ac2 > 0.0:
         yd = y[S_YD2]
         dy[S_Y2] = yd
-        dy[S_YD2] = (Ac2 * PL2 - u[U_F2] - p[P_BC2] * yd - p[P_FCC2] * math.tanh(yd / p[P_VCC])
+        dy[S_YD2] = (Ac2 * PL2 - u[U_F2] - cylinder_friction(yd, p[P_BC2], p[P_FCC2], p[P_VCC])
                      + stop_force(y[S_Y2] - centre, yd, half, p[P_KCS], p[P_CCS], EPS_CSTOP)
                      ) / p[P_MC2]
     else:

@@ -28,7 +28,7 @@ from flowdivider.model import P_NN as P_NN_
 from flowdivider.model import P_RHO as P_RHO_
 from flowdivider.model import P_RN as P_RN_
 from flowdivider.model import P_XSTOP as P_XSTOP_
-from flowdivider.physics import notch_area
+from flowdivider.physics import cylinder_friction, notch_area
 from flowdivider.validate import finite, in_range, positive
 
 
@@ -194,14 +194,14 @@ def _ideal_guess_core(p, u, z):
     yd2 = 0.0
     if p[m.P_AC1] > 0.0:
         yd1 = q1 / p[m.P_AC1]
-        PL1 = (u[m.U_F1] + p[m.P_BC1] * yd1
-               + p[m.P_FCC1] * math.tanh(yd1 / p[m.P_VCC])) / p[m.P_AC1]
+        PL1 = (u[m.U_F1] + cylinder_friction(yd1, p[m.P_BC1], p[m.P_FCC1], p[m.P_VCC])
+               ) / p[m.P_AC1]
     else:
         PL1 = u[4] + 0.5 * rho * (q1 / (cd * u[2])) ** 2
     if p[m.P_AC2] > 0.0:
         yd2 = q2 / p[m.P_AC2]
-        PL2 = (u[m.U_F2] + p[m.P_BC2] * yd2
-               + p[m.P_FCC2] * math.tanh(yd2 / p[m.P_VCC])) / p[m.P_AC2]
+        PL2 = (u[m.U_F2] + cylinder_friction(yd2, p[m.P_BC2], p[m.P_FCC2], p[m.P_VCC])
+               ) / p[m.P_AC2]
     else:
         PL2 = u[5] + 0.5 * rho * (q2 / (cd * u[3])) ** 2
     dpo1 = 0.5 * rho * (q1 / (cd * p[P_AO1_])) ** 2

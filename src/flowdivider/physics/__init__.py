@@ -6,6 +6,7 @@ and the compiled backend from one definition.
 """
 
 from flowdivider.physics.forces import (
+    cylinder_friction,
     flow_force,
     lugre_bristle_rate,
     lugre_force,
@@ -24,6 +25,7 @@ from flowdivider.physics.smooth import smooth_abs, smooth_ramp, smooth_step
 
 __all__ = [
     "annular_leakage_conductance",
+    "cylinder_friction",
     "flow_force",
     "lugre_bristle_rate",
     "lugre_force",

@@ -104,3 +104,32 @@ def stop_force(x, v, x_stop, k_stop, c_stop, eps):
     pen = smooth_ramp(x - x_stop, eps) - smooth_ramp(-x - x_stop, eps)
     contact = smooth_step(x - x_stop, eps) + smooth_step(-x - x_stop, eps)
     return -k_stop * pen - c_stop * v * contact
+
+
+@register_jitable
+def cylinder_friction(yd, B, F_c, v_c):
+    r"""Friction of a cylinder's piston and rod seals, viscous plus regularised Coulomb.
+
+    .. math::
+        F = B\,\dot y + F_c \tanh(\dot y / v_c)
+
+    (the usual seal model of fluid-power texts, e.g. Merritt 1967 Sec. 6; the
+    ``tanh`` smooths the Coulomb sign over ``v_c``, far below a moving cylinder's speed).
+
+    Parameters
+    ----------
+    yd : float
+        Piston speed [m/s].
+    B : float
+        Viscous coefficient [N s/m].
+    F_c : float
+        Coulomb (seal) force [N].
+    v_c : float
+        Smoothing speed [m/s], > 0.
+
+    Returns
+    -------
+    F : float
+        Friction force [N], opposing ``yd``.
+    """
+    return B * yd + F_c * np.tanh(yd / v_c)
