@@ -350,7 +350,8 @@ def _random_model_points(seed: int, n: int):
         y = np.empty(model.N_STATES)
         y[model.S_X] = rng.uniform(-1.3, 1.3) * d.x_stop
         y[model.S_V] = rng.uniform(-0.05, 0.05)
-        y[model.S_PS:model.S_Z] = rng.uniform(0.0, 25e6, 9)
+        y[model.S_PS:model.S_PB2 + 1] = rng.uniform(0.0, 25e6, 7)
+        y[[model.S_PC1, model.S_PC2]] = rng.uniform(0.0, 25e6, 2)
         y[model.S_Z] = rng.uniform(-2.0, 2.0) * d.F_s / d.sigma0  # presliding range
         u = np.array([rng.uniform(2e-4, 2e-3), rng.uniform(0.0, 1.0),
                       s.A_L * rng.uniform(0.5, 2.0), s.A_L * rng.uniform(0.5, 2.0),
@@ -695,3 +696,49 @@ def test_grouped_jacobian_integrates_bitwise_like_the_dense_one():
     assert a.n_steps == b.n_steps and a.n_rejected == b.n_rejected
     assert np.array_equal(a.Y, b.Y)
     assert a.n_fev < b.n_fev  # fewer model calls for the same matrices
+
+
+def test_block_elimination_of_trailing_uncoupled_states_is_exact():
+    """iteration_matrix factorises only the leading block when the last rows of J have
+    nothing off the diagonal (the model puts its load lags and unconnected cylinders
+    last); solve_stage must give the same solution as the whole matrix: against numpy's
+    LAPACK solve, 1e-12 relative (both are backward stable on this well-conditioned E)."""
+    from flowdivider.simulation._rodas4_steps import GAMMA, iteration_matrix, solve_stage
+
+    rng = np.random.default_rng(5)
+    for n_trail in (0, 1, 6):
+        n = 16
+        J = rng.standard_normal((n, n)) * (rng.random((n, n)) < 0.4)
+        for i in range(n - n_trail, n):
+            J[i, :] = 0.0
+            J[i, i] = -rng.uniform(1.0, 1e3)
+        h = 1e-3
+        E = np.empty((n, n))
+        piv = np.zeros(n, dtype=np.int64)
+        k = iteration_matrix(J, h, E, piv)
+        assert k == n - n_trail
+        b = rng.standard_normal(n)
+        want = np.linalg.solve(np.eye(n) / (GAMMA * h) - J, b)
+        got = b.copy()
+        solve_stage(E, piv, k, got)
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())
+
+
+def test_the_model_puts_its_uncoupled_states_last(standard):
+    """The standard test factorises 10 states: its load lags and the four states of the
+    absent cylinders depend on themselves alone and come last (model.STATE_NAMES); with
+    cylinders connected the whole 16 (they couple to the load lines)."""
+    from flowdivider.analysis.linearization import numerical_jacobian
+    from flowdivider.scenarios import sync_test
+    from flowdivider.simulation._rodas4_steps import leading_block
+    from flowdivider.simulation.run import initial_state
+
+    s = standard
+    J = numerical_jacobian(lambda y: fast.rhs_compiled(y, s["p"], s["u0"]), s["y0"],
+                           1e-6 * model.STATE_SCALE)
+    assert leading_block(J) == 10
+    prep = sync_test().prepare(ValveDesign())
+    y0 = initial_state(prep, True)
+    J = numerical_jacobian(lambda y: fast.rhs_compiled(y, prep.p, prep.u0), y0,
+                           1e-6 * model.STATE_SCALE)
+    assert leading_block(J) == model.N_STATES

@@ -49,14 +49,17 @@ from flowdivider.physics import (
 from flowdivider.sizing import Sizing, size_design
 
 # ---------------------------------------------------------------- state layout
-STATE_NAMES = ("x", "v", "Ps", "Pa1", "Pa2", "PL1", "PL2", "Pb1", "Pb2", "Pc1", "Pc2", "z",
+#: the states whose derivative can depend on themselves alone (the load lags; the
+#: cylinders when none is connected) come last, so that the integrator factorises only
+#: the leading block of its iteration matrix when they do (rodas4.iteration_matrix)
+STATE_NAMES = ("x", "v", "Ps", "Pa1", "Pa2", "PL1", "PL2", "Pb1", "Pb2", "z", "Pc1", "Pc2",
                "y1", "yd1", "y2", "yd2")
-(S_X, S_V, S_PS, S_PA1, S_PA2, S_PL1, S_PL2, S_PB1, S_PB2, S_PC1, S_PC2, S_Z,
+(S_X, S_V, S_PS, S_PA1, S_PA2, S_PL1, S_PL2, S_PB1, S_PB2, S_Z, S_PC1, S_PC2,
  S_Y1, S_YD1, S_Y2, S_YD2) = range(16)
 N_STATES = 16
-#: typical magnitude of each state, for tolerances and scaling [m, m/s, Pa ..., m,
-#: then m, m/s for the cylinders]
-STATE_SCALE = np.array([1e-3, 1e-2] + [1e6] * 9 + [1e-6] + [0.1, 0.1, 0.1, 0.1])
+#: typical magnitude of each state, for tolerances and scaling [m, m/s, Pa ..., m of
+#: bristle, Pa of the load lags, then m, m/s for the cylinders]
+STATE_SCALE = np.array([1e-3, 1e-2] + [1e6] * 7 + [1e-6] + [1e6, 1e6] + [0.1] * 4)
 
 #: structural nonzeros of d(dy/dt)/dy (row: derivative, column: state), read off the
 #: equations of :func:`model_eval` (docs/model.md Sec. 5): the spool's acceleration sees
@@ -65,19 +68,19 @@ STATE_SCALE = np.array([1e-3, 1e-2] + [1e6] * 9 + [1e-6] + [0.1, 0.1, 0.1, 0.1])
 #: tests/test_fast_core.py); the compiled integrator groups independent columns with it.
 JAC_PATTERN = np.zeros((16, 16), dtype=bool)
 for _row, _cols in (
-    (0, (1,)),                                  # dx/dt = v
-    (1, (0, 1, 3, 4, 5, 6, 7, 8, 11)),          # m dv/dt: forces of x, v, Pa, PL, Pb, z
-    (2, (2, 3, 4, 7, 8)),                       # Ps: fixed orifices, bridge supply sides
-    (3, (0, 2, 3, 5, 7)),                       # Pa1: Q_o1, Q_ba1, Q_lk, Q_v1(x)
-    (4, (0, 2, 4, 6, 8)),                       # Pa2
-    (5, (0, 3, 5, 6, 9, 12, 13)),               # PL1: Q_v1(x), Q_L1(Pc1, yd1), V(y1)
-    (6, (0, 4, 5, 6, 10, 14, 15)),              # PL2
-    (7, (0, 1, 2, 3, 7)),                       # Pb1: V_b1(x), A_e1 v, bridge 1
-    (8, (0, 1, 2, 4, 8)),                       # Pb2
-    (9, (9,)), (10, (10,)),                     # load lags
-    (11, (1, 11)),                              # LuGre bristle
-    (12, (13,)), (14, (15,)),                   # dy/dt = yd
-    (13, (5, 12, 13)), (15, (6, 14, 15)),       # pistons: A_c PL, stops(y), friction(yd)
+    (S_X, (S_V,)),                                        # dx/dt = v
+    (S_V, (S_X, S_V, S_PA1, S_PA2, S_PL1, S_PL2, S_PB1, S_PB2, S_Z)),  # forces
+    (S_PS, (S_PS, S_PA1, S_PA2, S_PB1, S_PB2)),           # fixed orifices, bridges
+    (S_PA1, (S_X, S_PS, S_PA1, S_PL1, S_PB1)),            # Q_o1, Q_ba1, Q_lk, Q_v1(x)
+    (S_PA2, (S_X, S_PS, S_PA2, S_PL2, S_PB2)),
+    (S_PL1, (S_X, S_PA1, S_PL1, S_PL2, S_PC1, S_Y1, S_YD1)),  # Q_v1, Q_L1, Q_lk12, V(y1)
+    (S_PL2, (S_X, S_PA2, S_PL1, S_PL2, S_PC2, S_Y2, S_YD2)),
+    (S_PB1, (S_X, S_V, S_PS, S_PA1, S_PB1)),              # V_b1(x), A_e1 v, bridge 1
+    (S_PB2, (S_X, S_V, S_PS, S_PA2, S_PB2)),
+    (S_Z, (S_V, S_Z)),                                    # LuGre bristle
+    (S_PC1, (S_PC1,)), (S_PC2, (S_PC2,)),                 # load lags
+    (S_Y1, (S_YD1,)), (S_Y2, (S_YD2,)),                   # dy/dt = yd
+    (S_YD1, (S_PL1, S_Y1, S_YD1)), (S_YD2, (S_PL2, S_Y2, S_YD2)),  # pistons
 ):
     JAC_PATTERN[_row, list(_cols)] = True
 del _row, _cols

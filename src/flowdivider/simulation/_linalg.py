@@ -27,7 +27,12 @@ def lu_factor(A, piv):
     bool
         False if ``A`` is singular (a zero pivot column) or holds a non-finite value.
     """
-    n = A.shape[0]
+    return lu_factor_lead(A, piv, A.shape[0])
+
+
+@register_jitable
+def lu_factor_lead(A, piv, n):
+    """:func:`lu_factor` of the leading ``n x n`` block of ``A`` (the rest untouched)."""
     for k in range(n):
         m = k
         amax = abs(A[k, k])
@@ -57,7 +62,12 @@ def lu_factor(A, piv):
 @register_jitable
 def lu_solve(A, piv, b):
     """Solve ``A x = b`` in place in ``b`` with the factors of :func:`lu_factor`."""
-    n = A.shape[0]
+    lu_solve_lead(A, piv, b, A.shape[0])
+
+
+@register_jitable
+def lu_solve_lead(A, piv, b, n):
+    """:func:`lu_solve` with the factors of :func:`lu_factor_lead` (``b[:n]``)."""
     for k in range(n):
         m = piv[k]
         if m != k:

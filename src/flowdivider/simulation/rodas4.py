@@ -68,7 +68,7 @@ from flowdivider.simulation._jit import (
     tag,
     tagged,
 )
-from flowdivider.simulation._linalg import all_finite, copy_to, fill, lu_solve
+from flowdivider.simulation._linalg import all_finite, copy_to, fill
 from flowdivider.simulation._packing import (
     as_rows,
     check_options,
@@ -108,6 +108,7 @@ from flowdivider.simulation._rodas4_steps import (
     next_knot,
     record_failure,
     solution_and_error,
+    solve_stage,
 )
 
 __all__ = ["ST_MAX_STEPS", "ST_NONFINITE", "ST_OK", "ST_UNDERFLOW", "STATUS_MESSAGES",
@@ -260,7 +261,8 @@ def _stage_functions(rhs, suffix: str, groups: np.ndarray | None, mask: np.ndarr
         4 % of the kernel's time)."""
         y, f0, ft, ftmp, ytmp, b, K = w.y, w.f0, w.ft, w.ftmp, w.ytmp, w.b, w.K
         E, piv, u, out = w.E, w.piv, w.u, w.out
-        if not iteration_matrix(w.J, h, E, piv):
+        k = iteration_matrix(w.J, h, E, piv)
+        if k < 0:
             return np.inf
         n = y.size
         hi = 1.0 / h
@@ -284,7 +286,7 @@ def _stage_functions(rhs, suffix: str, groups: np.ndarray | None, mask: np.ndarr
                 for j in range(st):
                     acc += C[st, j] * K[j, i]
                 b[i] = fst[i] + gh * ft[i] + acc * hi
-            lu_solve(E, piv, b)
+            solve_stage(E, piv, k, b)
             for i in range(n):
                 K[st, i] = b[i]
         info[I_NFEV] += N_STAGES - 1
