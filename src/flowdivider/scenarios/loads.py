@@ -297,9 +297,14 @@ class CylinderLoad(Load):
 
     def __post_init__(self) -> None:
         positive("bore", self.bore, "m")
-        in_range("rod", self.rod, 0.0, self.bore, high_open=True, unit="m")
         positive("stroke", self.stroke, "m")
-        in_range("y0", self.y0, 0.0, self.stroke, high_open=True, unit="m")
+        if not 0.0 <= self.rod < self.bore:
+            raise ParameterError(f"rod = {self.rod:g} m must be in [0, bore) = [0, "
+                                 f"{self.bore:g}) m: the rod is narrower than the bore")
+        if not 0.0 <= self.y0 < self.stroke:
+            raise ParameterError(f"stroke = {self.stroke:g} m must exceed the start "
+                                 f"position y0 = {self.y0:g} m (the piston starts y0 off "
+                                 f"the cap end)")
         positive("mass", self.mass, "kg")
         in_range("F_coulomb", self.F_coulomb, 0.0, 1e9, low_open=False, unit="N")
         in_range("B_viscous", self.B_viscous, 0.0, 1e9, low_open=False, unit="N s/m")
