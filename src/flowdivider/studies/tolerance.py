@@ -524,12 +524,14 @@ def _static_error(d: ValveDesign, sc: Scenario, effects, phi: float, shares) -> 
     """Signed friction-free static error [%] of part ``d`` against ``shares`` (the nominal
     split): ``((Q_L1 - s1 Q_s) - (Q_L2 - s2 Q_s)) / Q_s``, loads at ``PL_nom``."""
     from flowdivider import model as m
+    from flowdivider.analysis.linearization import equilibrium
     from flowdivider.deadband import loads_at_pressure
 
     hw = sc.hardware(d)
     qs = hw.Qs_nom if sc.Qs is None else sc.Qs
     p = m.build_params(hw, effects, temperature=sc.temperature)
-    u, y = loads_at_pressure(p, qs, phi, hw.PL_nom)
+    # the compiled Newton on the static residual (MINPACK as its fallback)
+    u, y = loads_at_pressure(p, qs, phi, hw.PL_nom, solve=equilibrium)
     out = m.outputs(y, p, u)
     return float(((out[m.O_QL1] - shares[0] * qs) - (out[m.O_QL2] - shares[1] * qs))
                  / qs * 100.0)
