@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 import flowdivider as fd
-from flowdivider.scenarios.scenario import ratio_step, rig_test, standard_test
+from flowdivider.scenarios.named import ratio_step, rig_test, standard_test
 from flowdivider.simulation import (
     BACKENDS,
     STATS_KEYS,

@@ -249,7 +249,7 @@ def test_a_programming_error_is_not_swallowed(monkeypatch):
 
 
 def test_simulate_row_scales_friction_and_uses_the_rig():
-    from flowdivider.scenarios.scenario import rig_test
+    from flowdivider.scenarios.named import rig_test
     from flowdivider.simulation import simulate
 
     row = TABLE4[1]

@@ -172,7 +172,7 @@ def test_out_writes_the_overlaid_figure_and_the_json(table3, small_r, tmp_path, 
 def test_the_overlay_title_states_scenario_and_spool_angle(tmp_path):
     # the figure --out writes, as SVG: matplotlib's SVG keeps every text as a comment
     from flowdivider.plots.response import plot_load_flows
-    from flowdivider.scenarios.scenario import get_scenario
+    from flowdivider.scenarios.named import get_scenario
     from flowdivider.studies.compare import compare_designs
 
     designs = [("table3", ValveDesign()), ("small_r", ValveDesign().with_values(r=0.012))]

@@ -11,7 +11,7 @@ from types import SimpleNamespace
 import pytest
 
 from flowdivider.cli.main import main
-from flowdivider.scenarios.scenario import get_scenario
+from flowdivider.scenarios.named import get_scenario
 
 
 # ---------------------------------------------------------------- headers and overrides

@@ -20,7 +20,7 @@ import pytest
 import flowdivider as fd
 from flowdivider.analysis.metrics import METRIC_KEYS, step_metrics, step_metrics_batch
 from flowdivider.errors import ParameterError, SolverError
-from flowdivider.scenarios.scenario import rig_test, standard_test
+from flowdivider.scenarios.named import rig_test, standard_test
 from flowdivider.simulation import RunStatus, simulate, simulate_batch
 
 # ---------------------------------------------------------------------------------------

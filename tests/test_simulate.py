@@ -14,7 +14,7 @@ import pytest
 import flowdivider as fd
 from flowdivider import model as m
 from flowdivider.errors import ParameterError, SolverError
-from flowdivider.scenarios.scenario import get_scenario, ratio_step, rig_test, standard_test
+from flowdivider.scenarios.named import get_scenario, ratio_step, rig_test, standard_test
 from flowdivider.simulation import simulate
 from flowdivider.simulation.reference import run_reference
 from flowdivider.steady import ideal_flow_ratio, static_equilibrium

@@ -80,7 +80,7 @@ def _add_sync_args(p: argparse.ArgumentParser) -> None:
 def build_scenario(args: argparse.Namespace):
     """The scenario ``--scenario`` names, with the options that apply to it."""
     from flowdivider.errors import ParameterError
-    from flowdivider.scenarios.scenario import get_scenario
+    from flowdivider.scenarios.named import get_scenario
 
     opts: dict = {}
     name = args.scenario

@@ -187,7 +187,7 @@ def _goals(items: list[str]) -> dict[str, float]:
 
 
 def run(args: argparse.Namespace) -> tuple[dict, str]:
-    from flowdivider.scenarios.scenario import standard_test
+    from flowdivider.scenarios.named import standard_test
     from flowdivider.simulation import BACKENDS
     from flowdivider.studies.tolerance import DEFAULT_TOLERANCES, tolerance_study
 

@@ -53,7 +53,7 @@ def standard_section(ctx: Context) -> None:
     from flowdivider.deadband import steady_state
     from flowdivider.plots.metrics_plots import plot_error_shading
     from flowdivider.plots.response import plot_response
-    from flowdivider.scenarios.scenario import standard_test
+    from flowdivider.scenarios.named import standard_test
     from flowdivider.simulation import simulate
 
     rep, figs = ctx.rep, ctx.figs

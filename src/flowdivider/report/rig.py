@@ -85,7 +85,7 @@ def rig_section(ctx: Context) -> RigOutcome:
 def _fig9(ctx: Context) -> None:
     """The step test of Figs. 9-10 beside the numbers the paper's text quotes."""
     from flowdivider.plots.response import plot_response
-    from flowdivider.scenarios.scenario import rig_test
+    from flowdivider.scenarios.named import rig_test
     from flowdivider.simulation import simulate
 
     rep = ctx.rep
@@ -105,7 +105,7 @@ def _fig9(ctx: Context) -> None:
 def _fig13(ctx: Context) -> list[float]:
     """Fig. 13: the spool centred and rotated; returns the two final flow ratios."""
     from flowdivider.plots.response import plot_load_flows
-    from flowdivider.scenarios.scenario import rig_test
+    from flowdivider.scenarios.named import rig_test
     from flowdivider.simulation import simulate
 
     f13 = [simulate(ctx.design, rig_test(dP_fixed=FIG13["dP_fixed"], dP_L=FIG13["dP_L"],

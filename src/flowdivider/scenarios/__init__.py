@@ -1,7 +1,7 @@
 """Scenarios: the time signals (:mod:`.signals`), the load components (:mod:`.loads`),
-and the named tests of the paper (:mod:`.scenario`: the standard test of Sec. 4, the rig
-of Sec. 5, a ratio step; :mod:`.sync`: two cylinders kept in step) that compose them for
-a design."""
+the recipe that composes them for a design (:mod:`.scenario`: ``Scenario.prepare``) and
+the named tests (:mod:`.named`: the paper's standard test of Sec. 4, the rig of Sec. 5, a
+ratio step; :mod:`.sync`: two cylinders kept in step)."""
 
 from flowdivider.scenarios.loads import (
     CylinderCircuit,
@@ -16,19 +16,21 @@ from flowdivider.scenarios.loads import (
     connect_loads,
     load_orifice_area,
 )
-from flowdivider.scenarios.scenario import (
-    DIVIDERS,
-    LOAD_BUILDERS,
+from flowdivider.scenarios.named import (
     RIG_PILOT_FRACTION,
     RIG_VOLUME_FACTOR,
-    SCENARIO_NAMES,
-    Prepared,
-    Scenario,
     get_scenario,
     ratio_step,
     rig_test,
     standard_test,
     stepper_rotation,
+)
+from flowdivider.scenarios.scenario import (
+    DIVIDERS,
+    LOAD_BUILDERS,
+    SCENARIO_NAMES,
+    Prepared,
+    Scenario,
 )
 from flowdivider.scenarios.sync import sync_stroke_time, sync_test
 

@@ -15,7 +15,8 @@ from typing import Any
 
 from flowdivider.errors import ParameterError
 from flowdivider.scenarios.loads import CylinderCircuit
-from flowdivider.scenarios.scenario import Scenario, _described, _flow_text, _plausible_flow
+from flowdivider.scenarios.named import _described, _flow_text
+from flowdivider.scenarios.scenario import Scenario, _plausible_flow
 from flowdivider.steady import desired_shares, ideal_phi_frac
 from flowdivider.validate import finite, in_range
 

@@ -24,13 +24,8 @@ import numpy as np
 from flowdivider import model as m
 from flowdivider.design import ValveDesign
 from flowdivider.errors import ParameterError, SolverError
-from flowdivider.scenarios.scenario import (
-    SCENARIO_NAMES,
-    Prepared,
-    Scenario,
-    get_scenario,
-    standard_test,
-)
+from flowdivider.scenarios.named import get_scenario, standard_test
+from flowdivider.scenarios.scenario import SCENARIO_NAMES, Prepared, Scenario
 from flowdivider.scenarios.signals import segments
 from flowdivider.simulation.postprocess import finish
 from flowdivider.simulation.reference import ATOL, RTOL, run_reference

@@ -51,7 +51,7 @@ import numpy as np
 
 from flowdivider.design import ValveDesign
 from flowdivider.errors import ParameterError, SolverError
-from flowdivider.scenarios.scenario import RIG_PILOT_FRACTION, RIG_VOLUME_FACTOR, rig_test
+from flowdivider.scenarios.named import RIG_PILOT_FRACTION, RIG_VOLUME_FACTOR, rig_test
 from flowdivider.studies.paperdata import TABLE4, TABLE5, RigRow
 
 PARAMS = ("friction_scale", "pilot_fraction", "volume_factor")

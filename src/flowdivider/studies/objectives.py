@@ -108,7 +108,7 @@ def evaluate_designs(designs, scenario=None, backend: str = "fast",
     """
     from flowdivider.analysis.linearization import check_temperature
     from flowdivider.analysis.stability import modal_stability
-    from flowdivider.scenarios.scenario import standard_test
+    from flowdivider.scenarios.named import standard_test
     from flowdivider.simulation import simulate_batch
 
     sc = scenario or standard_test()
@@ -234,7 +234,7 @@ class ValveObjective:
         (:func:`evaluate_designs`); a point whose design cannot be built is an
         evaluation with ``ok`` False.  A subclass that overrides :meth:`evaluate` alone
         (a stand-in model) is evaluated point by point through it."""
-        from flowdivider.scenarios.scenario import get_scenario
+        from flowdivider.scenarios.named import get_scenario
 
         if type(self).evaluate is not _BATCHED_EVALUATE:
             return [self.evaluate(np.asarray(x, dtype=float)) for x in X]
@@ -291,7 +291,7 @@ class ValveObjective:
         (any field), scenario or scenario option, backend, temperature, parameter
         list, goal, weight or form is refused, naming the setting that differs."""
         from flowdivider.files import jsonable
-        from flowdivider.scenarios.scenario import get_scenario
+        from flowdivider.scenarios.named import get_scenario
 
         options = get_scenario(self.scenario_name).to_dict()
         options.pop("temperature", None)  # the run's own, below
