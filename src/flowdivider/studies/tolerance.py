@@ -52,6 +52,18 @@ from flowdivider.design import ValveDesign
 from flowdivider.errors import FlowDividerError, ParameterError
 from flowdivider.scenarios.scenario import Scenario
 from flowdivider.studies.objectives import DEFAULT_GOALS, GOAL_NAMES
+from flowdivider.studies.tolerance_stats import (  # also re-exported
+    DISTRIBUTIONS,
+    DRIVER_ALPHA,
+    SIGMA_PER_BAND,
+    adjusted_share,
+    default_bins,
+    driver_threshold,
+    drivers_of,
+    first_order_index,
+    sample_deviations,
+    summary_stats,
+)
 from flowdivider.validate import finite
 
 __all__ = ["DEFAULT_TOLERANCES", "DISTRIBUTIONS", "DRIVER_ALPHA", "METRICS", "GOAL_METRICS",
@@ -143,18 +155,6 @@ MAX_LISTED_FAILURES = 50
 # Sampling
 # ======================================================================================
 
-from flowdivider.studies.tolerance_stats import (  # noqa: E402 - re-exported here
-    DISTRIBUTIONS,
-    DRIVER_ALPHA,
-    SIGMA_PER_BAND,
-    adjusted_share,
-    default_bins,
-    driver_threshold,
-    drivers_of,
-    first_order_index,
-    sample_deviations,
-    summary_stats,
-)
 
 # ======================================================================================
 # The study
