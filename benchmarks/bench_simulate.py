@@ -11,7 +11,8 @@ Measures, on this machine:
   design on a subsample of the same designs, times 1000: running 1000 reference runs
   would take ~10 minutes and measure nothing new);
 * peak memory (resident set) of a process that runs the batch;
-* first-call latency in a fresh process (compilation cache warm);
+* a fresh machine's first run (empty compile cache) and the first call in a fresh
+  process with the cache warm;
 * the largest difference between the backends' load flows and metrics.
 
 Each run ends when steady (simulation/steadiness.py): the standard test of Table 3 is
@@ -71,6 +72,22 @@ def _child_batch(n: int) -> dict:
     return {"wall": wall, "ok": int(res.ok.sum()), "n": n, "peak_rss": peak}
 
 
+def _fresh_compile() -> tuple[float, bool]:
+    """A fresh machine's first run: a process with an empty numba cache (a temporary
+    ``NUMBA_CACHE_DIR``) imports the package and runs the standard test; its wall time
+    [s] and whether it announced the compilation on stderr."""
+    import os
+    import tempfile
+
+    code = ("import time; t=time.perf_counter(); import flowdivider as fd; "
+            "fd.simulate(None, fd.standard_test()); print(time.perf_counter()-t)")
+    with tempfile.TemporaryDirectory(prefix="fd-numba-") as cache:
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                             check=True, env={**os.environ, "NUMBA_CACHE_DIR": cache})
+    return (float(out.stdout.strip().splitlines()[-1]),
+            "compiling the simulation core" in out.stderr)
+
+
 def _first_call() -> float:
     code = ("import time; t=time.perf_counter(); import flowdivider as fd; "
             "fd.simulate(None, fd.standard_test()); print(time.perf_counter()-t)")
@@ -126,6 +143,7 @@ def main() -> None:
                            capture_output=True, text=True, check=True)
     b = json.loads(child.stdout.strip().splitlines()[-1])
     first = _first_call()
+    compile_s, announced = _fresh_compile()
     rows = [
         ("standard test, scipy reference (Radau), median", f"{t_ref * 1e3:.1f} ms"),
         ("standard test, fast path (numba Rodas4), median", f"{t_fast * 1e3:.2f} ms"),
@@ -136,6 +154,8 @@ def main() -> None:
          f"{t_ref_design * b['n']:.0f} s"),
         ("speed-up, batch against reference runs", f"{t_ref_design * b['n'] / b['wall']:.0f}x"),
         ("peak memory of the batch process (RSS)", f"{b['peak_rss'] / 2**20:.0f} MiB"),
+        ("first run on a fresh machine (empty compile cache: compile + run)",
+         f"{compile_s:.1f} s{', announced on stderr' if announced else ', NOT announced'}"),
         ("first call in a fresh process (import + cached compile + run)", f"{first:.2f} s"),
         ("largest load-flow difference between backends", f"{dq * 100:.4f} % of Q_s"),
         ("largest metric difference between backends", f"{dm * 100:.3f} %"),
