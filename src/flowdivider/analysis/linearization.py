@@ -253,28 +253,12 @@ class OperatingPoint:
 
 def equilibrium(p: np.ndarray, u: np.ndarray, *, guess: np.ndarray | None = None,
                 friction_offset: float = 0.0) -> np.ndarray:
-    """The static equilibrium ``y`` of :func:`flowdivider.steady.static_equilibrium`,
-    solved by the compiled damped Newton on the same residual
-    (:func:`flowdivider.simulation.fast.equilibrium_fast`: about 50 us instead of 2 ms
-    of MINPACK on the Python model), from ``guess`` or the ideal-model guess; MINPACK
-    when the Newton does not converge or a friction force is held (the Newton solves the
-    frictionless balance only).  Both stop at scaled residuals below 1e-9
-    (``tests/test_fast_core.py``: states agree to ~1e-8 relative)."""
-    from flowdivider.simulation._outputs import guesses_nb
-    from flowdivider.simulation.fast import equilibrium_fast
-    from flowdivider.steady import static_equilibrium
+    """The operating point's static equilibrium: the compiled Newton with MINPACK as its
+    fallback, the solver of a fast run's initial state
+    (:func:`flowdivider.simulation.fast.settled_state`)."""
+    from flowdivider.simulation.fast import settled_state
 
-    if friction_offset == 0.0:
-        if guess is None:  # the ideal-model guess, compiled (steady._ideal_guess_core)
-            guess = guesses_nb(np.asarray(p, dtype=float)[None, :],
-                               np.asarray(u, dtype=float)[None, :])[0]
-        y, ok = equilibrium_fast(guess, p, u)
-        if ok:
-            y[m.S_V] = 0.0
-            y[m.S_Z] = 0.0  # no held force: the bristle at rest
-            y[m.S_PC1], y[m.S_PC2] = u[m.U_PC1], u[m.U_PC2]
-            return y
-    return static_equilibrium(p, u, friction_offset=friction_offset, guess=guess)
+    return settled_state(p, u, guess=guess, friction_offset=friction_offset)
 
 
 def operating_point(

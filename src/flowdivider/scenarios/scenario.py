@@ -481,10 +481,10 @@ class Scenario:
         if phi == self.phi_frac:
             return self
         sc = replace(self, phi_frac=phi)
-        if self.name == "sync" and self.description.startswith("two cylinders in step"):
-            from flowdivider.scenarios.sync import _sync_description  # (imports us)
+        from flowdivider.scenarios.sync import _sync_description  # (imports us)
 
-            sc = replace(sc, description=_sync_description(sc))  # the angle used
+        if self.description == _sync_description(self):  # generated, not the user's own
+            sc = replace(sc, description=_sync_description(sc))  # names the angle used
         return sc
 
 

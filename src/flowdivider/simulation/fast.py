@@ -63,6 +63,7 @@ __all__ = [
     "Integrator",
     "Status",
     "equilibrium_fast",
+    "settled_state",
     "equilibrium_fast_batch",
     "integrate",
     "integrate_batch",
@@ -185,3 +186,26 @@ def rhs_compiled(y: np.ndarray, p: np.ndarray, u: np.ndarray) -> np.ndarray:
     return _rhs_kernel(np.ascontiguousarray(y, dtype=float),
                        np.ascontiguousarray(p, dtype=float),
                        np.ascontiguousarray(u, dtype=float))
+
+
+def settled_state(p: np.ndarray, u: np.ndarray, *, guess: np.ndarray | None = None,
+                  friction_offset: float = 0.0) -> np.ndarray:
+    """The static equilibrium ``y`` of :func:`flowdivider.steady.static_equilibrium`,
+    by the compiled damped Newton on the same residual (:func:`equilibrium_fast`: about
+    50 us instead of 2 ms of MINPACK on the Python model) from ``guess`` or the
+    ideal-model guess; MINPACK when the Newton does not converge or a friction force is
+    held (the Newton solves the frictionless balance only).  Both stop at scaled
+    residuals below 1e-9 (``tests/test_fast_core.py``: states agree to ~1e-8 relative).
+    The one solver of a fast run's initial state and of the analysis' operating points."""
+    from flowdivider.simulation._outputs import guesses_nb
+    from flowdivider.steady import static_equilibrium
+
+    p = np.asarray(p, dtype=float)
+    u = np.asarray(u, dtype=float)
+    if friction_offset == 0.0:
+        if guess is None:  # the ideal-model guess, compiled (steady._ideal_guess_core)
+            guess = guesses_nb(p[None, :], u[None, :])[0]
+        y, ok = equilibrium_fast(guess, p, u)  # v = 0, z = 0, Pc at their commands
+        if ok:
+            return y
+    return static_equilibrium(p, u, friction_offset=friction_offset, guess=guess)

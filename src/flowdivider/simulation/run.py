@@ -96,13 +96,9 @@ def initial_state(prep: Prepared, compiled: bool) -> np.ndarray:
         If no equilibrium is found.
     """
     if compiled:
-        from flowdivider.simulation._outputs import guesses_nb
-        from flowdivider.simulation.fast import equilibrium_fast
+        from flowdivider.simulation.fast import settled_state
 
-        y, ok = equilibrium_fast(guesses_nb(prep.p[None, :], prep.u0[None, :])[0], prep.p,
-                                 prep.u0)
-        if ok:
-            return y
+        return settled_state(prep.p, prep.u0)
     return static_equilibrium(prep.p, prep.u0)
 
 
