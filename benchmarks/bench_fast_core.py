@@ -43,6 +43,7 @@ from flowdivider.design import ValveDesign
 from flowdivider.errors import ParameterError
 from flowdivider.scenarios import signals as inputs
 from flowdivider.simulation import _packing, fast, rodas4
+from flowdivider.simulation._rodas4_steps import work_sizes
 
 
 def standard_case(design: ValveDesign | None = None, n_out: int = 1001) -> dict:
@@ -74,11 +75,13 @@ def bench_single(repeat: int = 20) -> dict:
     args = (c["y0"][None].copy(), c["p"][None].copy(), *packed, c["t_out"], 1e-6,
             fast.DEFAULT_ATOL.copy(), model.STATE_SCALE.copy(), 500_000, np.inf, False, Y,
             info)
-    fast.MODEL_INTEGRATOR.kernel(0, 1, *args)
+    nf, ni = work_sizes(model.N_STATES, model.N_INPUTS, model.N_OUTPUTS)
+    work = (np.empty(nf), np.zeros(ni, dtype=np.int64))
+    fast.MODEL_INTEGRATOR.kernel(0, 1, *args, *work)
     kt = []
     for _ in range(repeat):
         t0 = time.perf_counter()
-        fast.MODEL_INTEGRATOR.kernel(0, 1, *args)
+        fast.MODEL_INTEGRATOR.kernel(0, 1, *args, *work)
         kt.append(time.perf_counter() - t0)
     return {"median_s": float(np.median(times)), "min_s": float(np.min(times)),
             "kernel_median_s": float(np.median(kt)), "status": r.status,

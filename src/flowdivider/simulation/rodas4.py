@@ -104,11 +104,12 @@ from flowdivider.simulation._rodas4_steps import (
     initial_step_trial,
     inputs_ramp,
     iteration_matrix,
-    new_work,
     next_knot,
     record_failure,
     solution_and_error,
     solve_stage,
+    work_sizes,
+    work_views,
 )
 
 __all__ = ["ST_MAX_STEPS", "ST_NONFINITE", "ST_OK", "ST_UNDERFLOW", "STATUS_MESSAGES",
@@ -364,11 +365,11 @@ def _kernel(suffix: str, segment, n_out: int, key: float, cache: bool):
     """The compiled entry point over designs ``lo..hi-1`` (releases the GIL)."""
 
     @tagged(suffix, register_jitable)
-    def solve_one(y0, p, segt, segK, segT, segU, nseg, t_out, o, Yo, info):
+    def solve_one(y0, p, segt, segK, segT, segU, nseg, t_out, o, Yo, info, wf, wi):
         fill(info, 0.0)
         info[I_TFAIL] = np.nan
         info[I_HFAIL] = np.nan
-        w = new_work(y0, segU.shape[2], n_out)
+        w = work_views(wf, wi, y0, segU.shape[2], n_out)
         io = fill_rows(t_out, 0, segt[0, 0], w.y, Yo)
         status = ST_OK
         for s in range(nseg):
@@ -383,15 +384,16 @@ def _kernel(suffix: str, segment, n_out: int, key: float, cache: bool):
         info[I_STATUS] = status
         info[I_KEY] = stamp(key)
 
-    @tagged(suffix, numba.njit(cache=cache, nogil=True, error_model="numpy"))
+    # _nrt=False: no reference counting (and no allocation) inside; see work_views
+    @tagged(suffix, numba.njit(cache=cache, nogil=True, error_model="numpy", _nrt=False))
     def kernel(lo, hi, Y0, P, segt, segK, segT, segU, nseg, t_out, rtol, atol, jscale,
-               max_steps, h_max, tdep, Yout, info):
+               max_steps, h_max, tdep, Yout, info, wf, wi):
         o = Opts(rtol, atol, jscale, max_steps, h_max, tdep)
         ms = segt.shape[0]
         for d in range(lo, hi):
             ds = d if ms > 1 else 0
             solve_one(Y0[d], P[d], segt[ds], segK[ds], segT[ds], segU[ds], nseg[ds],
-                      t_out, o, Yout[d], info[d])
+                      t_out, o, Yout[d], info[d], wf, wi)
         stamp(key)
 
     return kernel
@@ -407,9 +409,11 @@ class Integrator:
 
     Built by :func:`make_integrator`; run with :func:`integrate` / :func:`integrate_batch`.
     ``kernel(lo, hi, Y0, P, segt, segK, segT, segU, nseg, t_out, rtol, atol, jscale,
-    max_steps, h_max, tdep, Yout, info)`` integrates the designs ``lo..hi-1`` of packed
-    arrays (:mod:`flowdivider.simulation._packing`) and releases the GIL, so threads
-    can share a batch; ``info (m, N_INFO)`` receives the ``I_*`` entries.  The kernel is
+    max_steps, h_max, tdep, Yout, info, wf, wi)`` integrates the designs ``lo..hi-1`` of
+    packed arrays (:mod:`flowdivider.simulation._packing`) and releases the GIL, so
+    threads can share a batch; ``info (m, N_INFO)`` receives the ``I_*`` entries and
+    ``wf``, ``wi`` are the caller's work buffers (``_rodas4_steps.work_sizes(n_states,
+    n_inputs, n_out)``, one pair per thread: the kernel allocates nothing).  The kernel is
     generic in the sizes: one compiled ``rhs`` may serve several problems
     (``dataclasses.replace(integ, n_states=..., n_inputs=...)``).
     """
@@ -419,6 +423,7 @@ class Integrator:
     n_inputs: int
     time_dependent: bool = False
     name: str = "rhs"
+    n_out: int = 1
 
 
 def make_integrator(rhs, n_states: int, n_inputs: int, n_out: int = 1, *,
@@ -468,7 +473,7 @@ def make_integrator(rhs, n_states: int, n_inputs: int, n_out: int = 1, *,
     segment = _segment_function(rhs, suffix, start, jacobian, step)
     kernel = _kernel(suffix, segment, n_out, full_key, cache)
     return Integrator(kernel, int(n_states), int(n_inputs), bool(time_dependent),
-                      name or getattr(rhs, "__name__", "rhs"))
+                      name or getattr(rhs, "__name__", "rhs"), n_out)
 
 
 # ---------------------------------------------------------------- results
@@ -574,14 +579,19 @@ def _run(integ: Integrator, Y0: np.ndarray, P: np.ndarray, segs_list, t_out, rto
     args = (Y0, P, *packed, t, rtol, atol, js, max_steps, h_max,
             bool(integ.time_dependent), Yout, info)
     workers = n_workers() if workers is None else max(1, int(workers))
+    nf, ni = work_sizes(n, integ.n_inputs, integ.n_out)
+
+    def run(lo: int, hi: int) -> None:  # one pair of work buffers per call (thread)
+        integ.kernel(lo, hi, *args, np.empty(nf), np.zeros(ni, dtype=np.int64))
+
     if not parallel or workers == 1 or m < 2:
-        integ.kernel(0, m, *args)
+        run(0, m)
     else:
         # small chunks handed out dynamically: designs differ in cost
         chunk = max(1, min(32, m // (8 * workers)))
         bounds = [(i, min(i + chunk, m)) for i in range(0, m, chunk)]
         with ThreadPoolExecutor(max_workers=workers) as ex:
-            for _ in ex.map(lambda b: integ.kernel(b[0], b[1], *args), bounds):
+            for _ in ex.map(lambda b: run(*b), bounds):
                 pass
     return Yout, info, max_steps
 
