@@ -109,3 +109,52 @@ def test_compile_notice_only_on_a_cold_cache(tmp_path):
                             text=True, timeout=600)
     assert "compiling the simulation core" in first.stderr
     assert "compiling the simulation core" not in second.stderr
+
+
+@pytest.mark.slow
+def test_cold_cache_builds_the_integrator_in_a_second_process(tmp_path):
+    """A fresh numba cache: the first ``simulate`` starts a helper process that builds
+    the integrator kernel while this process compiles the rest; this process then
+    loads the kernel from the cache (a cache hit, no compile of its own) and gives the
+    same result as a warm process.  A second process finds everything cached."""
+    code = ("from flowdivider.simulation.run import simulate; "
+            "from flowdivider.simulation import fast; r = simulate(); "
+            "k = fast.MODEL_INTEGRATOR.kernel; "
+            "print(sum(k.stats.cache_hits.values()), sum(k.stats.cache_misses.values()), "
+            "repr(r.metrics['ess_percent']))")
+    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
+    env.pop("FLOWDIVIDER_PRECOMPILE_CHILD", None)
+    first = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                           text=True, timeout=900)
+    second = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
+                            text=True, timeout=900)
+    hits, misses, ess = first.stdout.split()
+    assert (hits, misses) == ("1", "0"), first.stderr  # loaded: the helper built it
+    assert "compiling the simulation core" in first.stderr
+    assert second.stdout.split() == ["1", "0", ess]
+    assert "compiling the simulation core" not in second.stderr
+    from flowdivider.simulation.run import simulate
+
+    assert float(ess) == simulate().metrics["ess_percent"]
+
+
+def test_no_helper_in_the_helper_nor_for_the_integrator_itself(monkeypatch):
+    """The parallel build starts no process inside the helper (no cascade) and none
+    when the first compile is the integrator itself (nothing to overlap)."""
+    from types import SimpleNamespace
+
+    from flowdivider.simulation import fast
+
+    started = []
+    monkeypatch.setattr(fast.subprocess, "Popen", lambda *a, **k: started.append(a))
+    monkeypatch.setattr(fast, "_helper_started", False)
+    monkeypatch.setenv(fast.PRECOMPILE_ENV, "1")
+    fast.start_parallel_build(None)
+    monkeypatch.delenv(fast.PRECOMPILE_ENV)
+    kernel = SimpleNamespace(py_func=SimpleNamespace(__name__="kernel_0123456789ab"))
+    fast.start_parallel_build(kernel)
+    assert started == []
+    fast.start_parallel_build(None)
+    fast.start_parallel_build(None)  # once per process
+    assert len(started) == 1
+    monkeypatch.setattr(fast, "_helper", None)

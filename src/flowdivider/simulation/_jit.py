@@ -19,7 +19,10 @@ A first run compiles the core (tens of seconds) before it prints anything:
 :func:`install_compile_notice` (installed on import) prints :data:`COMPILE_NOTICE` on
 stderr once per process, when numba starts compiling the first disk-cached flowdivider
 kernel, i.e. only on a cold cache (numba fires its ``numba:compile`` event after a
-cache miss, never for a kernel loaded from the cache).
+cache miss, never for a kernel loaded from the cache).  The same moment runs the
+:data:`COLD_CACHE_HOOKS`: :mod:`flowdivider.simulation.fast` uses one to build the
+integrator kernel in a second process while this one builds the rest
+(:func:`flowdivider.simulation.fast.start_parallel_build`).
 """
 
 from __future__ import annotations
@@ -109,8 +112,12 @@ def stamp(key):
 
 
 #: the line on stderr while the compiled core builds (a cold numba cache)
-COMPILE_NOTICE = ("flowdivider: compiling the simulation core (once, about 15 s; later runs "
+COMPILE_NOTICE = ("flowdivider: compiling the simulation core (once, about 10 s; later runs "
                   "load it from the cache) ...")
+
+#: called once per process, with the dispatcher, when the first disk-cached flowdivider
+#: function is compiled (a cold cache); a hook's failure is ignored (a courtesy only)
+COLD_CACHE_HOOKS: list[Callable[[object], None]] = []
 
 
 class _CompileNotice(_numba_event.Listener):
@@ -138,6 +145,11 @@ class _CompileNotice(_numba_event.Listener):
             print(COMPILE_NOTICE, file=sys.stderr, flush=True)
         except (OSError, ValueError):  # a closed stderr: the notice is only a courtesy
             pass
+        for hook in list(COLD_CACHE_HOOKS):
+            try:
+                hook(disp)
+            except Exception:  # noqa: BLE001 - a speed-up only; the compile goes on
+                pass
 
     def on_end(self, event) -> None:
         pass

@@ -18,6 +18,10 @@ The names of those modules that callers used to import from here are re-exported
 
 from __future__ import annotations
 
+import os
+import subprocess
+import sys
+import threading
 from collections.abc import Sequence
 
 import numba
@@ -34,7 +38,15 @@ from flowdivider.model import (
     model_eval,
 )
 from flowdivider.scenarios.signals import Segment
-from flowdivider.simulation._jit import model_sources, source_key, stamp, tag, tagged, valve_sources
+from flowdivider.simulation._jit import (
+    COLD_CACHE_HOOKS,
+    model_sources,
+    source_key,
+    stamp,
+    tag,
+    tagged,
+    valve_sources,
+)
 from flowdivider.simulation._newton import equilibrium_fast, equilibrium_fast_batch
 from flowdivider.simulation.rodas4 import (
     ST_MAX_STEPS,
@@ -69,6 +81,8 @@ __all__ = [
     "integrate_batch",
     "make_integrator",
     "model_sources",
+    "precompile_kernel",
+    "start_parallel_build",
     "rhs_compiled",
     "run_fast",
     "run_fast_batch",
@@ -91,6 +105,80 @@ def model_rhs(t, y, p, u, out, dy):
 #: the compiled Rodas4 integrator of the valve model
 MODEL_INTEGRATOR = make_integrator(model_rhs, N_STATES, N_INPUTS, N_OUTPUTS, key=VALVE_KEY,
                                    name="flowdivider model", sparsity=JAC_PATTERN)
+
+
+# ---------------------------------------------------------------- a cold cache, in parallel
+#: set in the helper process that builds the integrator kernel (it starts no helper)
+PRECOMPILE_ENV = "FLOWDIVIDER_PRECOMPILE_CHILD"
+#: longest wait for the helper [s]; past it this process compiles the kernel itself
+PRECOMPILE_WAIT = 300.0
+_build_lock = threading.Lock()
+_helper: subprocess.Popen | None = None  # the running helper, if any
+_helper_started = False  # at most one helper per process
+
+
+def precompile_kernel() -> None:
+    """Compile (or load) the integrator kernel into numba's disk cache: one tiny run
+    through :func:`run_fast`, so that its argument types are those of every run.  What
+    the helper process of :func:`start_parallel_build` executes."""
+    from flowdivider.design import ValveDesign
+    from flowdivider.model import build_params
+    from flowdivider.scenarios.signals import Constant, segments
+    from flowdivider.sizing import size_design
+
+    d = ValveDesign()
+    s = size_design(d)
+    sig = [Constant(d.Qs_nom), Constant(0.5), Constant(s.A_L), Constant(s.A_L)] + \
+        [Constant(0.0)] * (N_INPUTS - 4)
+    run_fast(np.zeros(N_STATES), build_params(d, sizing=s), segments(sig, 1e-6),
+             np.array([0.0, 1e-6]), max_steps=2)
+
+
+def start_parallel_build(dispatcher: object = None) -> None:
+    """On a cold cache: build the integrator kernel in a second process while this one
+    compiles the rest (the static solve, the outputs), then load it from the cache.
+
+    The integrator is the largest compile (about 60 % of the core) and numba compiles
+    one function at a time per process, so on two cores the first run on a fresh
+    machine takes about the integrator's time instead of the sum.  A :data:`~flowdivider.
+    simulation._jit.COLD_CACHE_HOOKS` entry (run when the first function of the core is
+    compiled); nothing happens in the helper itself, or when the first compile is the
+    integrator (nothing left to overlap).  A helper that fails or is too slow only
+    costs the time: the kernel is then compiled here.
+    """
+    global _helper, _helper_started
+    if os.environ.get(PRECOMPILE_ENV) or getattr(
+            getattr(dispatcher, "py_func", None), "__name__", "").startswith("kernel_"):
+        return
+    with _build_lock:
+        if _helper_started:
+            return
+        _helper_started = True
+        env = dict(os.environ, **{PRECOMPILE_ENV: "1"})
+        _helper = subprocess.Popen(
+            [sys.executable, "-c",
+             "from flowdivider.simulation.fast import precompile_kernel; precompile_kernel()"],
+            env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+            stderr=subprocess.DEVNULL)
+
+
+def await_parallel_build() -> None:
+    """Wait (at most :data:`PRECOMPILE_WAIT`) for the helper of :func:`start_parallel_build`,
+    if one runs, before the first call of the integrator kernel (which then loads the
+    helper's build from the cache)."""
+    global _helper
+    if _helper is None:
+        return
+    with _build_lock:
+        h, _helper = _helper, None
+    if h is not None:
+        try:
+            h.wait(timeout=PRECOMPILE_WAIT)
+        except subprocess.TimeoutExpired:
+            h.kill()
+
+
+COLD_CACHE_HOOKS.append(start_parallel_build)
 
 
 def run_fast(y0: np.ndarray, p: np.ndarray, segs: list[Segment], t_out: np.ndarray,
@@ -128,6 +216,7 @@ def run_fast(y0: np.ndarray, p: np.ndarray, segs: list[Segment], t_out: np.ndarr
     p = check_params(p)
     if atol is None:
         atol = DEFAULT_ATOL
+    await_parallel_build()
     return integrate(MODEL_INTEGRATOR, y0, p, segs, t_out, rtol=rtol, atol=atol,
                      jscale=STATE_SCALE, max_steps=max_steps, h_max=h_max)
 
@@ -159,6 +248,7 @@ def run_fast_batch(Y0: np.ndarray, P: np.ndarray, segs_per_design: Sequence[list
     P = check_params(P)
     if atol is None:
         atol = DEFAULT_ATOL
+    await_parallel_build()
     return integrate_batch(MODEL_INTEGRATOR, Y0, P, segs_per_design, t_out, rtol=rtol,
                            atol=atol, jscale=STATE_SCALE, max_steps=max_steps, h_max=h_max,
                            parallel=parallel)
