@@ -855,3 +855,25 @@ def test_plots_svg_and_suffix(tmp_path, table3):
     assert plot_stability_map(smap, tmp_path / "m.png").stat().st_size > 1000
     with pytest.raises(ParameterError, match="png"):
         plot_eigenvalues(table3, tmp_path / "e.pdf")
+
+
+def test_compiled_jacobian_is_the_central_difference_to_the_bit(table3):
+    """``fast.jacobian_compiled`` is ``numerical_jacobian`` of ``rhs_compiled`` (the same
+    arithmetic in one compiled call): equal to the bit at the Table 3 operating point
+    and at a perturbed state; its dx/dt row is the closed form (dx/dt = v: 1 in the v
+    column, exactly, since the difference of a linear function has no truncation
+    error); bad steps are refused."""
+    from flowdivider.simulation.fast import jacobian_compiled, rhs_compiled
+
+    lin = table3.linearization
+    steps = lin.rel_step * m.STATE_SCALE
+    for y in (lin.y0, lin.y0 * (1 + 1e-3 * np.sin(np.arange(m.N_STATES)))):
+        A = jacobian_compiled(y, lin.p, lin.u, steps)
+        B = numerical_jacobian(lambda yy: rhs_compiled(yy, lin.p, lin.u), y, steps)
+        assert np.array_equal(A, B)
+        expect = np.zeros(m.N_STATES)
+        expect[m.S_V] = 1.0
+        assert np.allclose(A[m.S_X], expect, rtol=1e-9, atol=0)
+    for bad in (np.zeros(m.N_STATES), -steps, steps[:-1], np.full(m.N_STATES, np.nan)):
+        with pytest.raises(ParameterError, match="steps must be positive"):
+            jacobian_compiled(lin.y0, lin.p, lin.u, bad)

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import dataclasses
 import difflib
+import functools
 import math
 import tomllib
 from dataclasses import dataclass, field
@@ -47,6 +48,18 @@ INF = math.inf
 DELTA_MAX_FRAC = 0.01
 T3 = "paper Table 3 (optimised)"
 FIXED = "paper Sec. 4: fixed for the optimisation (manufacturer's estimate)"
+
+
+@functools.cache
+def _field_checks() -> tuple[tuple[str, float, float, bool, bool, str], ...]:
+    """Each :class:`ValveDesign` field's ``(name, low, high, low_open, high_open, unit)``."""
+    out = []
+    for f in dataclasses.fields(ValveDesign):
+        md = f.metadata
+        lo, hi = md["bounds"]
+        out.append((f.name, lo, hi, md["low_open"], md["high_open"],
+                    "" if md["unit"] == "-" else md["unit"]))
+    return tuple(out)
 
 
 @dataclass(frozen=True)
@@ -182,14 +195,18 @@ class ValveDesign:
 
     def __post_init__(self) -> None:
         # runs on construction and on dataclasses.replace: every field must be a real
-        # number (a string, bool or None is refused, not converted) and is stored as float
-        for f in dataclasses.fields(self):
-            m = f.metadata
-            lo, hi = m["bounds"]
-            v = real(f.name, getattr(self, f.name))
-            object.__setattr__(self, f.name, v)
-            in_range(f.name, v, lo, hi, low_open=m["low_open"],
-                     high_open=m["high_open"], unit="" if m["unit"] == "-" else m["unit"])
+        # number (a string, bool or None is refused, not converted) and is stored as float.
+        # A finite float inside its bounds passes as it is (an optimiser builds thousands
+        # of designs: the full checks cost 0.25 ms a design); anything else goes through
+        # the full checks, which convert it or name the field and its range.
+        for name, lo, hi, low_open, high_open, unit in _field_checks():
+            v = getattr(self, name)
+            if type(v) is float and math.isfinite(v) and (lo < v if low_open else lo <= v) \
+                    and (v < hi if high_open else v <= hi):
+                continue
+            v = real(name, v)
+            object.__setattr__(self, name, v)
+            in_range(name, v, lo, hi, low_open=low_open, high_open=high_open, unit=unit)
         # the nominal operating point: plausible ranges as for a scenario's inputs
         # (flowdivider.scenarios.scenario.PLAUSIBLE), with a hint at a unit typed as SI
         plausible("Qs_nom", self.Qs_nom, 1e-6, 0.1, "m^3/s", FLOW_HINTS)

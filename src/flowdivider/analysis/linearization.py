@@ -456,11 +456,11 @@ def linearize_state(
     p, y0, u = _state_arrays(p, y, u)
     p_lin = jacobian_params(p, mode)
     # the compiled model_eval (the same equations; equal to the Python one to round-off,
-    # tests/test_fast_core.py): 32 evaluations in ~0.1 ms instead of ~1 ms
-    from flowdivider.simulation.fast import rhs_compiled
+    # tests/test_fast_core.py), differenced in one compiled call: numerical_jacobian's
+    # arithmetic on it, to the bit (tests/test_stability.py), ~10 us instead of ~1 ms
+    from flowdivider.simulation.fast import jacobian_compiled
 
-    A_full = numerical_jacobian(lambda yy: rhs_compiled(yy, p_lin, u), y0,
-                                rs * m.STATE_SCALE)
+    A_full = jacobian_compiled(y0, p_lin, u, rs * m.STATE_SCALE)
     bristle = keeps_bristle(p, mode)
     idx = list(_LIN_IDX if bristle else _LIN_IDX[:-1])
     A = A_full[np.ix_(idx, idx)].copy()

@@ -83,6 +83,7 @@ __all__ = [
     "model_sources",
     "precompile_kernel",
     "start_parallel_build",
+    "jacobian_compiled",
     "rhs_compiled",
     "run_fast",
     "run_fast_batch",
@@ -255,27 +256,72 @@ def run_fast_batch(Y0: np.ndarray, P: np.ndarray, segs_per_design: Sequence[list
 
 
 def _build_rhs_kernel(key: float):
-    """``_rhs_kernel(y, p, u) -> dy``, closing over the stamp ``key`` (see ``_jit``)."""
+    """``_rhs_kernel(y, p, u, h) -> (dy, A)``, closing over the stamp ``key`` (see
+    ``_jit``): the model's derivative and, for ``h`` of one step per state (an empty
+    ``h``: none), its central-difference Jacobian (one compiled entry point for both)."""
 
     @tagged(tag("model rhs", key), numba.njit(cache=True, error_model="numpy"))
-    def rhs_kernel(y, p, u):  # pragma: no cover - compiled
+    def rhs_kernel(y, p, u, h):  # pragma: no cover - compiled
         dy = np.empty(N_STATES)
         out = np.empty(N_OUTPUTS)
         model_eval(y, p, u, dy, out)
         stamp(key)
-        return dy
+        nj = h.size
+        A = np.empty((N_STATES, nj))
+        yp = y.copy()
+        dp = np.empty(N_STATES)
+        dm = np.empty(N_STATES)
+        for j in range(nj):  # the arithmetic of analysis.linearization.numerical_jacobian
+            yj = y[j]
+            yp[j] = yj + h[j]
+            model_eval(yp, p, u, dp, out)
+            yp[j] = yj - h[j]
+            model_eval(yp, p, u, dm, out)
+            yp[j] = yj
+            for i in range(N_STATES):
+                A[i, j] = (dp[i] - dm[i]) / (2 * h[j])
+        return dy, A
 
     return rhs_kernel
 
 
 _rhs_kernel = _build_rhs_kernel(VALVE_KEY)
+_NO_STEPS = np.empty(0)
 
 
 def rhs_compiled(y: np.ndarray, p: np.ndarray, u: np.ndarray) -> np.ndarray:
     """``d state/dt`` from the compiled model (the fast backend's right-hand side)."""
     return _rhs_kernel(np.ascontiguousarray(y, dtype=float),
                        np.ascontiguousarray(p, dtype=float),
-                       np.ascontiguousarray(u, dtype=float))
+                       np.ascontiguousarray(u, dtype=float), _NO_STEPS)[0]
+
+
+def jacobian_compiled(y: np.ndarray, p: np.ndarray, u: np.ndarray, steps: np.ndarray
+                      ) -> np.ndarray:
+    r"""``d(d state/dt)/d state`` (N_STATES, N_STATES) of the compiled model by central
+    differences with the step ``steps[j]`` of each state (in its unit):
+    :func:`flowdivider.analysis.linearization.numerical_jacobian` of
+    :func:`rhs_compiled`, the same arithmetic (the same numbers, to the bit), in one
+    compiled call instead of 32 from Python (~10 us instead of ~0.2 ms).
+
+    Raises
+    ------
+    ParameterError
+        For steps that are not positive, one per state.
+    SolverError
+        If the Jacobian is not finite.
+    """
+    from flowdivider.errors import ParameterError, SolverError
+
+    h = np.ascontiguousarray(steps, dtype=float)
+    if h.shape != (N_STATES,) or not np.all(h > 0) or not np.all(np.isfinite(h)):
+        raise ParameterError(f"steps must be positive and finite, one per state "
+                             f"({N_STATES})")
+    A = _rhs_kernel(np.ascontiguousarray(y, dtype=float), np.ascontiguousarray(p, dtype=float),
+                    np.ascontiguousarray(u, dtype=float), h)[1]
+    if not np.all(np.isfinite(A)):
+        raise SolverError("the model's Jacobian is not finite at the linearised state")
+    return A
 
 
 def settled_state(p: np.ndarray, u: np.ndarray, *, guess: np.ndarray | None = None,
