@@ -34,6 +34,7 @@ from flowdivider.simulation.run import (
     check_scenario,
     initial_state,
     integrate,
+    stack_rows,
     until_steady,
 )
 from flowdivider.steady import static_equilibrium
@@ -84,9 +85,9 @@ class _Collector:
                    UO: list[tuple[np.ndarray, np.ndarray]], stats: list[dict]) -> list:
         """Summaries of runs on one grid (one call for all; one per run only if that
         fails, recording the failures; their rows are None)."""
-        UU = np.stack([u for u, _ in UO])
-        OUT = np.stack([o for _, o in UO])
-        Y = np.asarray(Y)
+        UU = stack_rows([u for u, _ in UO])
+        OUT = stack_rows([o for _, o in UO])
+        Y = stack_rows(Y)
         opt = self.opt
         try:
             return summaries(preps, Y, OUT, UU, opt.backend, stats, opt.metrics)

@@ -130,6 +130,12 @@ def integrate(prep: Prepared, y0: np.ndarray, backend: str, rtol: float = RTOL,
                             n_segments=len(prep.segs), wall_time=wall)
 
 
+def stack_rows(arrays: Sequence[np.ndarray]) -> np.ndarray:
+    """``np.stack(arrays)``; for one array a view with a leading axis (no copy: an
+    optimiser's one-design rounds would copy every history for nothing)."""
+    return arrays[0][None] if len(arrays) == 1 else np.stack(arrays)
+
+
 def needs_longer_record(prep: Prepared, steady: bool, stable: bool) -> bool:
     """True if a run should be continued: not steady, not oscillating (a sustained
     oscillation does not settle with a longer record), its record not fixed and shorter
@@ -222,9 +228,9 @@ def until_steady(preps: Sequence[Prepared], Ys: Sequence[np.ndarray], stats: Seq
         # the check reads v, Q_L1, Q_L2 and Q_s only: stack just the leading columns
         # that hold them (indices unchanged), not whole histories
         v = verdicts([res[r][0] for r in todo],
-                     np.stack([res[r][1][:, :m.S_V + 1] for r in todo]),
-                     np.stack([res[r][3][1][:, :max(m.O_QL1, m.O_QL2) + 1] for r in todo]),
-                     np.stack([res[r][3][0][:, :m.U_QS + 1] for r in todo]))
+                     stack_rows([res[r][1][:, :m.S_V + 1] for r in todo]),
+                     stack_rows([res[r][3][1][:, :max(m.O_QL1, m.O_QL2) + 1] for r in todo]),
+                     stack_rows([res[r][3][0][:, :m.U_QS + 1] for r in todo]))
         todo = [r for r, (steady, stable) in zip(todo, v, strict=True)
                 if needs_longer_record(res[r][0], steady, stable)]
         if not todo:
