@@ -476,3 +476,34 @@ def test_plot_error_shading_png_and_svg(tmp_path):
     assert "<svg" in svg.read_text()[:2000]
     with pytest.raises(ParameterError, match=r"\.png or \.svg"):
         plot_error_shading(t, q1, q2, m, tmp_path / "fig6.jpg")
+
+
+def test_compiled_core_is_exact_for_linear_records():
+    """The compiled metric core (analysis._metrics_core) on an irregular grid with
+    limits between samples: the trapezoid rule with interpolated end points is exact
+    for a linear integrand (closed form ``c0 (b - a) + c1 (b^2 - a^2) / 2``), as is the
+    least-squares drift of a linear error (its slope times the window), and the same
+    weights come from the plain-Python execution of the same function."""
+    from flowdivider.analysis._metrics_core import COLUMNS, metric_core, trapezoid_weights
+
+    rng = np.random.default_rng(3)
+    t = np.sort(np.concatenate([[0.0, 1.0], rng.uniform(0.0, 1.0, 300)]))
+    c0, c1 = 2e-4, 3e-4
+    a, b = 0.4123, 0.6123
+    exact = c0 * (b - a) + c1 * (b**2 - a**2) / 2
+    w = np.empty(t.size)
+    trapezoid_weights(t, a, b, w)  # plain Python
+    assert (c0 + c1 * t) @ w == pytest.approx(exact, rel=1e-13)
+    # compiled: vs = integral of QS over [step, step + t_cum]; QL2 - QL1 a ramp
+    qs = (c0 + c1 * t)[None, :]
+    q1 = 0.5 * qs + 1e-6 * t
+    q2 = 0.5 * qs - 1e-6 * t
+    res = np.empty((1, len(COLUMNS)))
+    win = 0.1
+    metric_core(t, q1, q2, qs, np.array([0.5]), np.array([0.5]), a, b - a, 0.005, win, res)
+    got = dict(zip(COLUMNS, res[0], strict=True))
+    assert got["vs"] == pytest.approx(exact, rel=1e-13)
+    # the error 2e-6 t minus its window mean: slope 2e-6 m^3/s per s over the window
+    assert got["ss_drift"] == pytest.approx(2e-6 * win, rel=1e-9)
+    # the window means of linear flows: their values at the window's middle
+    assert got["qs_ss"] == pytest.approx(c0 + c1 * (1.0 - win / 2), rel=1e-13)

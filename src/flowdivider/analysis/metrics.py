@@ -36,6 +36,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
+from flowdivider.analysis._metrics_core import N_COLUMNS, metric_core, trapezoid_weights
 from flowdivider.errors import ParameterError
 from flowdivider.steady import desired_flows, desired_shares
 from flowdivider.validate import finite, finite_array, in_range, positive
@@ -144,35 +145,6 @@ class StepMetrics:
 # ---- integrals and interpolation on one time grid, row by row
 
 
-def _interp_rows(t: np.ndarray, Y: np.ndarray, x: float) -> np.ndarray:
-    """``np.interp(x, t, Y[i])`` for every row ``i`` of ``Y`` (``t[0] <= x <= t[-1]``)."""
-    j = min(max(int(np.searchsorted(t, x, side="right")) - 1, 0), t.size - 2)
-    w = (x - t[j]) / (t[j + 1] - t[j])
-    return Y[:, j] + w * (Y[:, j + 1] - Y[:, j])
-
-
-def _trapezoid_weights(t: np.ndarray, a: float, b: float) -> np.ndarray:
-    """Weights ``w`` (n,) such that ``y @ w`` is :func:`integrate` ``(t, y, a, b)``: each
-    node (``a``, the samples inside, ``b``) weighs half its two intervals, and the end
-    nodes, interpolated, share theirs between the two samples around them."""
-    w = np.zeros(t.size)
-    if b <= a:
-        return w
-    i0, i1 = np.searchsorted(t, (a, b), side="right")  # t[i0:i1] in (a, b], t sorted
-    i1 -= t[i1 - 1] == b  # ... and in (a, b)
-    dt = np.diff(np.concatenate(([a], t[i0:i1], [b])))
-    node = np.zeros(dt.size + 1)
-    node[:-1] += 0.5 * dt
-    node[1:] += 0.5 * dt
-    w[i0:i1] = node[1:-1]
-    for x, wx in ((a, node[0]), (b, node[-1])):
-        j = min(max(int(np.searchsorted(t, x, side="right")) - 1, 0), t.size - 2)
-        f = (x - t[j]) / (t[j + 1] - t[j])
-        w[j] += wx * (1.0 - f)
-        w[j + 1] += wx * f
-    return w
-
-
 def integrate(t: np.ndarray, y: np.ndarray, a: float, b: float) -> float:
     r"""Trapezoid-rule integral of the samples ``y(t)`` over ``[a, b]``.
 
@@ -192,7 +164,10 @@ def integrate(t: np.ndarray, y: np.ndarray, a: float, b: float) -> float:
     a, b : float
         Limits [s], ``t[0] <= a <= b <= t[-1]``.
     """
-    return float(np.asarray(y, dtype=float) @ _trapezoid_weights(np.asarray(t, float), a, b))
+    t = np.asarray(t, dtype=float)
+    w = np.empty(t.size)
+    trapezoid_weights(t, float(a), float(b), w)
+    return float(np.asarray(y, dtype=float) @ w)
 
 
 # ---- stage 1: the inputs, checked, as rows (m, n) on the times t (n,)
@@ -295,49 +270,7 @@ def _desired_shares(m: int, phi_frac, flow_ratio, cda_ratio) -> tuple[np.ndarray
     return s[:, 0], s[:, 1]
 
 
-# ---- stage 2: settling time, Eq. 12's integral and the drift, vectorised over rows
-
-
-def _settling_rows(tp: np.ndarray, Ep: np.ndarray, thr: np.ndarray
-                   ) -> tuple[np.ndarray, np.ndarray]:
-    """Settling time [s after ``tp[0]``] and Eq. 12's integral up to it, for every row.
-
-    ``Ep`` (m, k): the error at ``tp`` (k,) from the step on.  Settling: the last time
-    ``|Ep| > thr``, interpolated to the band edge (0 if never, the end if still out);
-    the integral: trapezoid rule up to there, closed by the point on the band edge.
-    """
-    m, k = Ep.shape
-    outside = np.abs(Ep) > thr[:, None]
-    ever = outside.any(axis=1)
-    j = k - 1 - np.argmax(outside[:, ::-1], axis=1)  # last sample outside (if ever)
-    at_end = j == k - 1
-    cum = np.concatenate([np.zeros((m, 1)),
-                          np.cumsum(0.5 * (Ep[:, 1:] + Ep[:, :-1]) * np.diff(tp), axis=1)],
-                         axis=1)
-    r = np.arange(m)
-    jj = np.minimum(j, k - 2)
-    e0, e1 = Ep[r, jj], Ep[r, jj + 1]
-    level = np.where(e0 > 0, thr, -thr)
-    with np.errstate(divide="ignore", invalid="ignore"):  # rows not crossing: unused
-        frac = (e0 - level) / (e0 - e1)
-        tb = tp[jj] + frac * (tp[jj + 1] - tp[jj])
-        inner = cum[r, jj] + 0.5 * (e0 + e0 + frac * (e1 - e0)) * (tb - tp[jj])
-    ts = np.where(ever, np.where(at_end, tp[-1], tb) - tp[0], 0.0)
-    ecudy = np.where(ever, np.where(at_end, cum[:, -1], inner), 0.0)
-    return ts, ecudy
-
-
-def _drift_rows(t: np.ndarray, E: np.ndarray, ws: float, t_end: float) -> np.ndarray:
-    """Change of each row of ``E`` over ``[ws, t_end]`` from a least-squares straight
-    line [same unit as ``E``]; (m,).  ``t`` must cover ``ws``."""
-    after = t > ws
-    tw = np.concatenate(([ws], t[after]))
-    Ew = np.column_stack([_interp_rows(t, E, ws), E[:, after]])
-    if tw.size < 3:
-        return np.abs(Ew[:, -1] - Ew[:, 0])
-    xc = tw - tw.mean()
-    slope = ((Ew - Ew.mean(axis=1, keepdims=True)) @ xc) / (xc @ xc)
-    return np.abs(slope) * (t_end - ws)
+# ---- stage 2: why a record is not steady
 
 
 def _not_steady(a: dict, r: int, m: int, band: float, win: float, post_len: float) -> str:
@@ -360,37 +293,38 @@ def _not_steady(a: dict, r: int, m: int, band: float, win: float, post_len: floa
 # ---- stage 3: the formulas over rows, and the records
 
 
+def _plain(a: np.ndarray) -> np.ndarray:
+    """``a`` as a writable C-contiguous float64 array (a copy only if it is not one):
+    one argument type for the compiled core, so that one compiled (and cached)
+    specialisation serves every caller (a simulation's read-only grid, a user's record)."""
+    if a.dtype == np.float64 and a.flags.c_contiguous and a.flags.writeable:
+        return a
+    return np.array(a, dtype=np.float64, order="C")
+
+
 def _metric_arrays(t: np.ndarray, Q1: np.ndarray, Q2: np.ndarray, QS: np.ndarray,
                    s1: np.ndarray, s2: np.ndarray, step_time: float, t_cum: float,
                    band: float, win: float, qs_name: str) -> dict[str, np.ndarray]:
-    """Eqs. 7-14, settling time and drift of every row: the formulas, on checked input.
+    """Eqs. 7-14, settling time and drift of every row, on checked input.
 
     ``s1``, ``s2`` (m,) are the desired shares of ``Q_s`` (Eq. 6); ``win`` the window.
+    The integrals, steady-state means, settling time and drift are the compiled
+    :func:`~flowdivider.analysis._metrics_core.metric_core` (its docstrings give the
+    rules); the ratios of Eqs. 7, 8, 11, 13 and 14 are formed here.
     """
-    t_end = float(t[-1])
-    ws = t_end - win
-    # steady state: time-weighted means over the window at the end of the record
-    w = _trapezoid_weights(t, ws, t_end) / win
-    q1ss, q2ss, qss = Q1 @ w, Q2 @ w, QS @ w
+    m = Q1.shape[0]
+    res = np.empty((m, N_COLUMNS))
+    metric_core(*(_plain(a) for a in (t, Q1, Q2, QS, s1, s2)), float(step_time),
+                float(t_cum), float(band), float(win), res)
+    if not np.isfinite(res).all():  # the inputs are finite: an overflow
+        raise FloatingPointError("overflow in the metrics' sums")
+    q1ss, q2ss, qss, ecu, vs, ts, ecudy, drift = res.T
     if not np.all(qss > 0):
         r = int(np.flatnonzero(~(qss > 0))[0])
         raise ParameterError(f"{qs_name} = {qss[r]:g} m^3/s at steady state must be > 0")
     q1d, q2d = s1 * qss, s2 * qss
     dss = (q1ss - q1d) - (q2ss - q2d)
-    # Eq. 10 over [0, t_cum] after the step (linear in the flows, so one integral of
-    # each), and the source volume Q_s t_cum of Eq. 13
-    w = _trapezoid_weights(t, step_time, step_time + t_cum)
-    vs = QS @ w
-    ecu = Q1 @ w - Q2 @ w - (s1 - s2) * vs
-    # settling time, Eq. 12 and the drift on the error from the steady state, from the
-    # step on (its first sample interpolated at the step)
-    post = t > step_time
-    tp = np.concatenate(([step_time], t[post]))
-    Ep = np.column_stack([_interp_rows(t, Q1, step_time) - _interp_rows(t, Q2, step_time),
-                          Q1[:, post] - Q2[:, post]]) - (q1ss - q2ss)[:, None]
-    ts, ecudy = _settling_rows(tp, Ep, band * qss)
-    drift = _drift_rows(tp, Ep, ws, t_end)
-    settled_early = step_time + ts <= ws
+    settled_early = step_time + ts <= float(t[-1]) - win
     return {
         "ess_percent": (np.abs(q1ss - q1d) + np.abs(q2ss - q2d)) / qss * 100.0,  # Eq. 8
         "ess_conventional_percent": (q1ss - q2ss) / qss * 100.0,  # Eq. 7

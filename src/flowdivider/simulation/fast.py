@@ -119,9 +119,11 @@ _helper_started = False  # at most one helper per process
 
 
 def precompile_kernel() -> None:
-    """Compile (or load) the integrator kernel into numba's disk cache: one tiny run
-    through :func:`run_fast`, so that its argument types are those of every run.  What
-    the helper process of :func:`start_parallel_build` executes."""
+    """Compile (or load) the integrator kernel into numba's disk cache, and the metric
+    core (:mod:`flowdivider.analysis._metrics_core`, which a run needs after the
+    kernel): one tiny call of each with the argument types of every run.  What the
+    helper process of :func:`start_parallel_build` executes."""
+    from flowdivider.analysis._metrics_core import N_COLUMNS, metric_core
     from flowdivider.design import ValveDesign
     from flowdivider.model import build_params
     from flowdivider.scenarios.signals import Constant, segments
@@ -133,15 +135,18 @@ def precompile_kernel() -> None:
         [Constant(0.0)] * (N_INPUTS - 4)
     run_fast(np.zeros(N_STATES), build_params(d, sizing=s), segments(sig, 1e-6),
              np.array([0.0, 1e-6]), max_steps=2)
+    t, q, share = np.linspace(0.0, 1.0, 5), np.ones((1, 5)), np.full(1, 0.5)
+    metric_core(t, q, q, q, share, share, 0.25, 0.5, 0.005, 0.25, np.empty((1, N_COLUMNS)))
 
 
 def start_parallel_build(dispatcher: object = None) -> None:
     """On a cold cache: build the integrator kernel in a second process while this one
     compiles the rest (the static solve, the outputs), then load it from the cache.
 
-    The integrator is the largest compile (about 60 % of the core) and numba compiles
-    one function at a time per process, so on two cores the first run on a fresh
-    machine takes about the integrator's time instead of the sum.  A :data:`~flowdivider.
+    The integrator is the largest compile (about half of the core; the helper also
+    builds the metric core, which a run needs only after the integrator) and numba
+    compiles one function at a time per process, so on two cores the first run on a
+    fresh machine takes about half the time of the sum.  A :data:`~flowdivider.
     simulation._jit.COLD_CACHE_HOOKS` entry (run when the first function of the core is
     compiled); nothing happens in the helper itself, or when the first compile is the
     integrator (nothing left to overlap).  A helper that fails or is too slow only
