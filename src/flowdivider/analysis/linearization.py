@@ -458,7 +458,7 @@ def linearize_state(
     # the compiled model_eval (the same equations; equal to the Python one to round-off,
     # tests/test_fast_core.py), differenced in one compiled call: numerical_jacobian's
     # arithmetic on it, to the bit (tests/test_stability.py), ~10 us instead of ~1 ms
-    from flowdivider.simulation.fast import jacobian_compiled
+    from flowdivider.simulation.fast import jacobian_compiled, rhs_compiled
 
     A_full = jacobian_compiled(y0, p_lin, u, rs * m.STATE_SCALE)
     bristle = keeps_bristle(p, mode)
@@ -474,7 +474,7 @@ def linearize_state(
         A=A, A_full=A_full, y0=y0, u=u, p=p, design=design,
         effects=effects or _effects_of(p), friction=mode, friction_damping=float(B),
         rel_step=rs, state_names=tuple(m.STATE_NAMES[i] for i in idx),
-        rhs0=m.rhs(y0, p, u), friction_stiffness=friction_stiffness(p, mode),
+        rhs0=rhs_compiled(y0, p, u), friction_stiffness=friction_stiffness(p, mode),
         A_restricted=A_r, temperature=None if temperature is None else float(temperature))
 
 

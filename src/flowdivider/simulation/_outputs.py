@@ -13,7 +13,6 @@ from numba import njit
 from flowdivider import model as m
 from flowdivider.scenarios.signals import interp_inputs
 from flowdivider.simulation._jit import source_key, stamp, tag, tagged, valve_sources
-from flowdivider.simulation._linalg import copy_to
 from flowdivider.steady import N_Z, N_ZP, _ideal_guess_core
 
 __all__ = ["guesses_nb", "inputs_at", "outputs_series_nb"]
@@ -39,7 +38,8 @@ def _build(key: float):
     (see :mod:`flowdivider.simulation._jit`)."""
     suffix = tag("outputs", key)
 
-    @tagged(suffix, njit(cache=True, nogil=True))
+    # _nrt=False: no reference counting of the table slices (allocates nothing)
+    @tagged(suffix, njit(cache=True, nogil=True, _nrt=False))
     def inputs_series(t, T, U, start, out):  # pragma: no cover - compiled
         """Segment ``k`` owns ``T[start[k]:start[k+1]]``; a time on a boundary belongs
         to the later segment (right values at jumps), the last point to the last one."""
@@ -53,17 +53,12 @@ def _build(key: float):
             a, b = start[k], start[k + 1]
             interp_inputs(ti, T[a:b], U[a:b], out[i])
 
-    @tagged(suffix, njit(cache=True, nogil=True))
-    def outputs_series(Y, p, U):  # pragma: no cover - compiled
-        n = Y.shape[0]
-        out = np.empty((n, _NO))
-        dy = np.empty(_NS)
-        o = np.empty(_NO)
+    @tagged(suffix, njit(cache=True, nogil=True, _nrt=False))
+    def outputs_series(Y, p, U, out, dy):  # pragma: no cover - compiled
+        """``out[i]`` the outputs at ``Y[i]``, ``U[i]`` (``dy``: work, N_STATES)."""
         stamp(key)
-        for i in range(n):
-            m.model_eval(Y[i], p, U[i], dy, o)
-            copy_to(o, out[i])
-        return out
+        for i in range(Y.shape[0]):
+            m.model_eval(Y[i], p, U[i], dy, out[i])
 
     @tagged(suffix, njit(cache=True, nogil=True))
     def guesses(P, U0):  # pragma: no cover - compiled
@@ -89,4 +84,13 @@ def _build(key: float):
 #: ``outputs_series_nb(Y, p, U)``: the model's algebraic outputs (N, N_OUTPUTS) along a
 #: history; ``guesses_nb(P, U0)``: ideal-model initial states (m, N_STATES);
 #: ``inputs_series_nb(t, T, U, start, out)``: the kernel of :func:`inputs_at`
-inputs_series_nb, outputs_series_nb, guesses_nb = _build(source_key(valve_sources()))
+inputs_series_nb, _outputs_series, guesses_nb = _build(source_key(valve_sources()))
+
+
+def outputs_series_nb(Y: np.ndarray, p: np.ndarray, U: np.ndarray) -> np.ndarray:
+    """The model's algebraic outputs (N, N_OUTPUTS) along the states ``Y`` (N,
+    N_STATES) with the inputs ``U`` (N, N_INPUTS) and parameters ``p`` (compiled)."""
+    out = np.empty((Y.shape[0], _NO))
+    _outputs_series(np.ascontiguousarray(Y, dtype=float), np.ascontiguousarray(p, dtype=float),
+                    np.ascontiguousarray(U, dtype=float), out, np.empty(_NS))
+    return out

@@ -42,10 +42,11 @@ def series(prep: Prepared, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def load_flows(prep: Prepared, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Inputs, and an outputs array in which only the load-flow columns are filled.
+    """Inputs, and the leading columns of the outputs array up to the load flows, in
+    which only the load-flow columns are filled.
 
     :func:`summaries` reads no other output, so a batch that keeps no time series
-    computes only these: ``Q_L = Cd A_L f(P_L - P_c) + A_c dy/dt`` (paper Eq. 2 and a
+    computes (and stacks, copies) only these: ``Q_L = Cd A_L f(P_L - P_c) + A_c dy/dt`` (paper Eq. 2 and a
     cylinder's swept flow, the model's load law, the same ``orifice_flow`` as
     ``model_eval``).
     """
@@ -54,7 +55,7 @@ def load_flows(prep: Prepared, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
     U = inputs_at(prep.segs, prep.signals, prep.t_out)
     p = prep.p
-    out = np.zeros((Y.shape[0], m.N_OUTPUTS))
+    out = np.zeros((Y.shape[0], max(m.O_QL1, m.O_QL2) + 1))
     out[:, m.O_QL1] = orifice_flow(p[m.P_CD] * U[:, m.U_AL1], Y[:, m.S_PL1] - Y[:, m.S_PC1],
                                    p[m.P_RHO], p[m.P_PCR]) + p[m.P_AC1] * Y[:, m.S_YD1]
     out[:, m.O_QL2] = orifice_flow(p[m.P_CD] * U[:, m.U_AL2], Y[:, m.S_PL2] - Y[:, m.S_PC2],
