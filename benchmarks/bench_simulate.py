@@ -4,8 +4,9 @@
     python benchmarks/bench_simulate.py --readme        # and rewrite README's table
 
 Measures, on this machine:
-* the standard test with the scipy reference and the fast path (median of repeats,
-  after compilation) and their ratio;
+* the standard test with the scipy reference and the fast path (the fastest and the
+  median of 31 repeats each, after compilation) and their ratios: the fastest is
+  timeit's rule for a shared machine, the medians show the spread;
 * a batch of 1000 designs (a +-5 % Monte Carlo sample around Table 3) through
   ``simulate_batch`` against 1000 reference runs (the reference's median time per
   design on a subsample of the same designs, times 1000: running 1000 reference runs
@@ -98,7 +99,7 @@ def _first_call() -> float:
 
 def main() -> None:
     ap = argparse.ArgumentParser()
-    ap.add_argument("--repeats", type=int, default=15)
+    ap.add_argument("--repeats", type=int, default=31)
     ap.add_argument("--batch", type=int, default=1000)
     ap.add_argument("--ref-sample", type=int, default=10)
     ap.add_argument("--readme", action="store_true")
@@ -126,7 +127,12 @@ def main() -> None:
     for _ in range(a.repeats):
         fast, dt = _timed(simulate, d, sc, backend="fast")
         fast_t.append(dt)
-    t_ref, t_fast = float(np.median(ref_t)), float(np.median(fast_t))
+    # the speed-up from the fastest of the repeats of each backend (timeit's rule: the
+    # minimum is what the machine can do; higher values are other processes
+    # interfering, and this shared machine has phases of about 0.1 s in which
+    # everything runs up to twice as slow); the medians are printed beside it
+    t_ref, t_fast = float(np.min(ref_t)), float(np.min(fast_t))
+    med_ref, med_fast = float(np.median(ref_t)), float(np.median(fast_t))
     n = min(ref.t.size, fast.t.size)  # records end when steady: compare what both have
     dq = float(max(np.max(np.abs(ref.QL1[:n] - fast.QL1[:n])),
                    np.max(np.abs(ref.QL2[:n] - fast.QL2[:n]))) / 1e-3)
@@ -145,9 +151,12 @@ def main() -> None:
     first = _first_call()
     compile_s, announced = _fresh_compile()
     rows = [
-        ("standard test, scipy reference (Radau), median", f"{t_ref * 1e3:.1f} ms"),
-        ("standard test, fast path (numba Rodas4), median", f"{t_fast * 1e3:.2f} ms"),
-        ("speed-up, one standard test", f"{t_ref / t_fast:.0f}x"),
+        ("standard test, scipy reference (Radau), fastest (median) of "
+         f"{a.repeats}", f"{t_ref * 1e3:.1f} ms ({med_ref * 1e3:.1f} ms)"),
+        ("standard test, fast path (numba Rodas4), fastest (median) of "
+         f"{a.repeats}", f"{t_fast * 1e3:.2f} ms ({med_fast * 1e3:.2f} ms)"),
+        ("speed-up, one standard test (fastest; medians)",
+         f"{t_ref / t_fast:.0f}x ({med_ref / med_fast:.0f}x)"),
         (f"batch of {b['n']} designs, fast path ({b['ok']} ok)", f"{b['wall']:.2f} s "
          f"({b['n'] / b['wall']:.0f} designs/s)"),
         (f"{b['n']} reference runs (median {t_ref_design * 1e3:.0f} ms x {b['n']})",
