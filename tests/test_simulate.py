@@ -190,3 +190,22 @@ def test_reference_work_limit_is_a_clear_error():
     y0 = static_equilibrium(prep.p, prep.u0)
     with pytest.raises(SolverError, match=r"gave up at t = .* after 500 right-hand-side"):
         run_reference(y0, prep.p, prep.segs, prep.t_out, max_nfev=500)
+
+
+def test_stack_rows_is_np_stack_and_copies_only_when_it_must():
+    """``run.stack_rows`` gives ``np.stack``'s values in every case; consecutive rows of
+    one array (a batch's histories) and a single array come back as read-only views,
+    anything else as a copy."""
+    from flowdivider.simulation.run import stack_rows
+
+    B = np.empty((5, 4, 3))
+    B[:] = np.arange(60.0).reshape(5, 4, 3)
+    cases = {"consecutive": ([B[1], B[2], B[3]], True), "all": (list(B), True),
+             "one": ([B[2]], True), "gap": ([B[0], B[2]], False),
+             "reversed": ([B[3], B[2]], False),
+             "separate": ([np.ones((4, 3)), np.zeros((4, 3))], False)}
+    for name, (rows, view) in cases.items():
+        got = stack_rows(rows)
+        assert np.array_equal(got, np.stack(rows)), name
+        assert np.shares_memory(got, B) is view, name
+    assert not stack_rows([B[1], B[2]]).flags.writeable

@@ -46,9 +46,9 @@ def load_flows(prep: Prepared, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     which only the load-flow columns are filled.
 
     :func:`summaries` reads no other output, so a batch that keeps no time series
-    computes (and stacks, copies) only these: ``Q_L = Cd A_L f(P_L - P_c) + A_c dy/dt`` (paper Eq. 2 and a
-    cylinder's swept flow, the model's load law, the same ``orifice_flow`` as
-    ``model_eval``).
+    computes (and stacks) only these: ``Q_L = Cd A_L f(P_L - P_c) + A_c dy/dt`` (paper
+    Eq. 2 and a cylinder's swept flow, the model's load law, the same ``orifice_flow``
+    as ``model_eval``).
     """
     from flowdivider.physics import orifice_flow
     from flowdivider.simulation._outputs import inputs_at
@@ -141,14 +141,15 @@ def steadiness_rows(preps: Sequence[Prepared], Y: np.ndarray, OUT: np.ndarray,
     """The steady check (:func:`~flowdivider.simulation.steadiness.check_steadiness_rows`:
     spool at rest, no drift of the Eq. 8 error) of runs on one grid; only the load flows
     of ``OUT`` are read."""
-    from flowdivider.simulation.steadiness import check_steadiness_rows, eq8_error
+    from flowdivider.simulation.steadiness import check_steadiness_rows, eq8_error, final_window
     from flowdivider.steady import desired_shares
 
     p0 = preps[0]
     keys = {(p.phi_frac_desired, p.cda_ratio) for p in preps}
     share = {k: desired_shares(*k) for k in keys}
     shares = np.array([share[(p.phi_frac_desired, p.cda_ratio)] for p in preps])
-    E8 = eq8_error(OUT[:, :, m.O_QL1], OUT[:, :, m.O_QL2], UU[:, :, m.U_QS],
+    sel = final_window(p0.t_out, p0.step_time)  # the check reads the error there only
+    E8 = eq8_error(OUT[:, sel, m.O_QL1], OUT[:, sel, m.O_QL2], UU[:, sel, m.U_QS],
                    shares[:, :1], shares[:, 1:])
     return check_steadiness_rows(p0.t_out, E8, p0.step_time, Y[:, :, m.S_V])
 

@@ -131,9 +131,21 @@ def integrate(prep: Prepared, y0: np.ndarray, backend: str, rtol: float = RTOL,
 
 
 def stack_rows(arrays: Sequence[np.ndarray]) -> np.ndarray:
-    """``np.stack(arrays)``; for one array a view with a leading axis (no copy: an
-    optimiser's one-design rounds would copy every history for nothing)."""
-    return arrays[0][None] if len(arrays) == 1 else np.stack(arrays)
+    """``np.stack(arrays)``, without a copy where one is not needed: one array gets a
+    leading axis (an optimiser's one-design rounds), and arrays that lie one after the
+    other in one buffer (rows ``B[k], B[k+1], ...`` of one array: a batch's state
+    histories when no run was continued, ~10 MB a chunk) are viewed as one."""
+    a0 = arrays[0]
+    if len(arrays) == 1:
+        return a0[None]
+    p0, n = a0.__array_interface__["data"][0], a0.nbytes
+    if a0.base is not None and n and all(
+            a.base is a0.base and a.shape == a0.shape and a.dtype == a0.dtype
+            and a.flags.c_contiguous and a.__array_interface__["data"][0] == p0 + i * n
+            for i, a in enumerate(arrays)):
+        return np.lib.stride_tricks.as_strided(a0, (len(arrays), *a0.shape),
+                                               (n, *a0.strides), writeable=False)
+    return np.stack(arrays)
 
 
 def needs_longer_record(prep: Prepared, steady: bool, stable: bool) -> bool:

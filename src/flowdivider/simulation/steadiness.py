@@ -170,7 +170,9 @@ def check_steadiness_rows(t, E8, step_time: float, V=None, *, v_rest: float = V_
     t : (n,) array
         Sample times [s], increasing.
     E8 : (m, n) array
-        Pointwise Eq. 8 error of each record [%] (:func:`eq8_error`).
+        Pointwise Eq. 8 error of each record [%] (:func:`eq8_error`); or only its
+        samples in the final window, (m, k) with ``k`` the window's length
+        (:func:`final_window`: the rest is never read).
     step_time : float
         Time of the disturbance [s].
     V : (m, n) array, optional
@@ -182,7 +184,11 @@ def check_steadiness_rows(t, E8, step_time: float, V=None, *, v_rest: float = V_
     E8 = np.atleast_2d(np.asarray(E8, dtype=float))
     sel = final_window(t, step_time)
     horizon = float(t[-1] - step_time)
-    drift, se = projected_drift(t[sel], E8[:, sel], horizon)
+    E8w = E8[:, sel] if E8.shape[1] == t.size else E8
+    if E8w.shape[1] != sel.stop - sel.start:
+        raise ValueError(f"E8 has {E8.shape[1]} samples: the record's {t.size} or its "
+                         f"final window's {sel.stop - sel.start} are accepted")
+    drift, se = projected_drift(t[sel], E8w, horizon)
     vmax = None if V is None else np.abs(np.atleast_2d(V)[:, sel]).max(axis=1)
     window = (float(t[sel][0]), float(t[-1]))
     out = []
