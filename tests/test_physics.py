@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 from scipy.integrate import quad
 
@@ -118,7 +118,19 @@ def test_notch_area_hand_values():
     assert notch_area(-1e-3, 3e-3, 4, 1e-9) == pytest.approx(1e-9, rel=1e-12)
 
 
+def test_notch_area_near_closed_is_the_series():
+    """Just open, the segment area is ``R^2 (2/3) theta^3`` with ``theta^2 ~ 2F``: ``a ~
+    (4 sqrt(2)/3) F^1.5 / (pi/2)`` (the circular segment's series; relative rounding
+    error ~ eps / F, so 1e-6 holds to F = 1e-8), never negative, and a hair of opening
+    (F = 7e-17, below the spacing of doubles under 1) is no more than F = 1e-6."""
+    for F in (1e-8, 1e-6, 1e-4):
+        series = 4.0 * math.sqrt(2.0) / 3.0 * F**1.5 * (1.0 - 0.15 * F) / (math.pi / 2.0)
+        assert notch_area_fraction(F) == pytest.approx(series, rel=1e-6)
+    assert 0.0 <= notch_area_fraction(7.225086885039015e-17) < notch_area_fraction(1e-6)
+
+
 @settings(max_examples=200, deadline=None)
+@example(F=7.225086885039015e-17, dF=1e-06)  # rounding near F = 0 (fixed, keep it so)
 @given(st.floats(min_value=-0.5, max_value=1.5), st.floats(min_value=1e-6, max_value=1.0))
 def test_notch_area_monotone(F, dF):
     # Non-decreasing everywhere, strictly increasing inside (0, 1).

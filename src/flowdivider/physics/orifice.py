@@ -55,7 +55,12 @@ def notch_area_fraction(F):
     """
     Fc = np.minimum(np.maximum(F, 0.0), 1.0)
     one = 1.0 - Fc
-    return (np.arccos(one) - one * np.sqrt(np.maximum(2.0 * Fc - Fc * Fc, 0.0))) / (np.pi / 2.0)
+    # both terms from the same rounded 1 - F, with 2F - F^2 = (1 - one)(1 + one): near
+    # F = 0 they nearly cancel (the area grows like F^1.5), and taking F itself in the
+    # root but its rounded complement in the arccos left an error of ~1e-9 there (F =
+    # 7e-17 gave more area than F = 1e-6); the maximum keeps a rounding off negative
+    seg = np.arccos(one) - one * np.sqrt((1.0 - one) * (1.0 + one))
+    return np.maximum(seg, 0.0) / (np.pi / 2.0)
 
 
 @register_jitable

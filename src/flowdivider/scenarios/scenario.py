@@ -36,7 +36,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field, replace
-from functools import cached_property
+from functools import cached_property, lru_cache
 from typing import Any
 
 import numpy as np
@@ -365,23 +365,9 @@ class Scenario:
 
     @cached_property
     def _output_grid(self) -> np.ndarray:
-        ts, te = self.step_time, self.t_end
         dt_late = 10.0 * self.dt_out if self.dt_late is None else self.dt_late
-
-        def span(a: float, b: float, dt: float) -> np.ndarray:
-            return np.linspace(a, b, max(int(round((b - a) / dt)), 1) + 1) if b > a else \
-                np.array([a])
-
-        t_mid = min(ts + self.late_span, te)
-        parts = [span(0.0, ts, dt_late), span(ts, t_mid, self.dt_out),
-                 span(t_mid, te, dt_late),
-                 span(ts, min(ts + self.fine_span, te), self.dt_fine)]
-        t_out = np.unique(np.concatenate(parts))
-        # the grids meet at rounding distance (0.417 and 0.41700000000000004):
-        # keep one of each such pair, so that times stay distinct in every export
-        t_out = t_out[np.concatenate(([True], np.diff(t_out) > 1e-9 * te))]
-        t_out.flags.writeable = False  # shared by every run of the scenario
-        return t_out
+        return _output_grid(self.step_time, self.t_end, self.dt_out, self.dt_fine, dt_late,
+                            self.late_span, self.fine_span)
 
     def _signals(self, d: ValveDesign, loads, qs: float, q1: float, q2: float,
                  rho: float | None = None):
@@ -506,6 +492,27 @@ def _plausible_temperature(value: float) -> None:
                 if lo <= v - 273.15 <= hi else "")
         raise ParameterError(f"temperature = {v:g} degC is outside the accepted range "
                              f"[{lo:g}, {hi:g}] degC{hint}")
+
+
+@lru_cache(maxsize=64)
+def _output_grid(ts: float, te: float, dt_out: float, dt_fine: float, dt_late: float,
+                 late_span: float, fine_span: float) -> np.ndarray:
+    """The output grid of :meth:`Scenario.output_times` [s], read-only, computed once
+    per distinct grid (a record's continuations build scenarios with the same grids)."""
+
+    def span(a: float, b: float, dt: float) -> np.ndarray:
+        return np.linspace(a, b, max(int(round((b - a) / dt)), 1) + 1) if b > a else \
+            np.array([a])
+
+    t_mid = min(ts + late_span, te)
+    parts = [span(0.0, ts, dt_late), span(ts, t_mid, dt_out), span(t_mid, te, dt_late),
+             span(ts, min(ts + fine_span, te), dt_fine)]
+    t_out = np.unique(np.concatenate(parts))
+    # the grids meet at rounding distance (0.417 and 0.41700000000000004):
+    # keep one of each such pair, so that times stay distinct in every export
+    t_out = t_out[np.concatenate(([True], np.diff(t_out) > 1e-9 * te))]
+    t_out.flags.writeable = False  # shared by every run with this grid
+    return t_out
 
 
 def _initial_load_flows(p: np.ndarray, signals) -> tuple[float, float]:

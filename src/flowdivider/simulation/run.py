@@ -297,12 +297,12 @@ def simulate(design: ValveDesign | None = None, scenario: Scenario | None = None
     prep = scenario.prepare(design, effects)
     y0 = initial_state(prep, compiled=backend == "fast")
     Y, stats = integrate(prep, y0, backend, rtol, atol)
-    from flowdivider.simulation.postprocess import series, verdicts
+    from flowdivider.simulation.postprocess import load_flows, verdicts
 
-    while True:  # until_steady for one run, keeping its series for finish
-        U, out = series(prep, Y)
-        if not needs_longer_record(prep, False, True):
-            break
+    # until_steady for one run: each record judged on its load flows (all the verdict
+    # reads), the whole series of outputs computed once, for the final record
+    while needs_longer_record(prep, False, True):
+        U, out = load_flows(prep, Y)
         steady, stable = verdicts([prep], Y[None], out[None], U[None])[0]
         if not needs_longer_record(prep, steady, stable):
             break
@@ -310,4 +310,4 @@ def simulate(design: ValveDesign | None = None, scenario: Scenario | None = None
         if isinstance(got, str):
             raise SolverError(got)
         prep, Y, stats = got[0], got[1], add_stats(stats, got[2])
-    return finish(prep, Y, backend, stats, effects, metrics, U_out=(U, out))
+    return finish(prep, Y, backend, stats, effects, metrics)
