@@ -43,7 +43,7 @@ from flowdivider.design import ValveDesign
 from flowdivider.errors import ParameterError
 from flowdivider.scenarios import signals as inputs
 from flowdivider.simulation import _packing, fast, rodas4
-from flowdivider.simulation._rodas4_steps import work_sizes
+from flowdivider.simulation._rodas4_steps import work_arrays
 
 
 def standard_case(design: ValveDesign | None = None, n_out: int = 1001) -> dict:
@@ -75,8 +75,7 @@ def bench_single(repeat: int = 20) -> dict:
     args = (c["y0"][None].copy(), c["p"][None].copy(), *packed, c["t_out"], 1e-6,
             fast.DEFAULT_ATOL.copy(), model.STATE_SCALE.copy(), 500_000, np.inf, False, Y,
             info)
-    nf, ni = work_sizes(model.N_STATES, model.N_INPUTS, model.N_OUTPUTS)
-    work = (np.empty(nf), np.zeros(ni, dtype=np.int64))
+    work = work_arrays(model.N_STATES, model.N_INPUTS, model.N_OUTPUTS)
     fast.MODEL_INTEGRATOR.kernel(0, 1, *args, *work)
     kt = []
     for _ in range(repeat):

@@ -28,6 +28,8 @@ def inputs_at(segs, signals, t: np.ndarray) -> np.ndarray:
     U = np.ascontiguousarray(np.concatenate([s.U for s in segs]), dtype=float)
     start = np.cumsum([0] + [s.T.size for s in segs])
     t = np.ascontiguousarray(t, dtype=float)
+    if not t.flags.writeable:  # a scenario's shared grid: one argument type for all
+        t = t.copy()
     out = np.empty((t.size, U.shape[1]))
     inputs_series_nb(t, T, U, start, out)
     return out

@@ -79,35 +79,30 @@ Opts = namedtuple("Opts", "rtol atol jscale max_steps h_max tdep")
 
 
 # ---------------------------------------------------------------- step pieces (generic)
-def work_sizes(n: int, n_in: int, n_out: int) -> tuple[int, int]:
-    """Lengths ``(floats, ints)`` of the flat work buffers of one run (:func:`work_views`):
-    seven state vectors, the stages ``K`` (6 n), ``J`` and ``E`` (n x n each), the inputs
-    and the ``out`` array; the pivots."""
-    return 7 * n + N_STAGES * n + 2 * n * n + n_in + n_out, n
+def work_arrays(n: int, n_in: int, n_out: int) -> tuple[np.ndarray, ...]:
+    """The work buffers of one thread's runs, for :func:`work_views`: ``wf`` (seven
+    state vectors, the inputs and the ``out`` array, flat), the stages ``K`` (6, n),
+    ``J`` and ``E`` (n, n) and the pivots ``wi`` (n,).  Two-dimensional arrays come
+    ready made: a reshape inside the kernel costs a second of compile."""
+    return (np.empty(7 * n + n_in + n_out), np.empty((N_STAGES, n)), np.empty((n, n)),
+            np.empty((n, n)), np.zeros(n, dtype=np.int64))
 
 
 @register_jitable
-def work_views(wf, wi, y0, n_in, n_out):
-    """:data:`Work` as views into the flat buffers ``wf`` (float) and ``wi`` (int) of
-    :func:`work_sizes`, set up for a fresh run: ``y`` holds a copy of ``y0``; ``ft``,
-    ``u``, ``out`` and the pivots are zero.
+def work_views(wf, K, J, E, wi, y0, n_in, n_out):
+    """:data:`Work` from the buffers of :func:`work_arrays` (views into ``wf``), set up
+    for a fresh run: ``y`` holds a copy of ``y0``; ``ft``, ``u``, ``out`` and the pivots
+    are zero.
 
     The kernels allocate nothing (they are compiled without numba's reference-counted
     runtime, ``_nrt=False``: every array argument of every call would otherwise be
     reference counted, measured at 40 % of a step); the caller allocates the buffers,
-    one pair per thread."""
+    one set per thread."""
     n = y0.size
     y, ynew, f0, ft = wf[:n], wf[n:2 * n], wf[2 * n:3 * n], wf[3 * n:4 * n]
     ftmp, ytmp, b = wf[4 * n:5 * n], wf[5 * n:6 * n], wf[6 * n:7 * n]
-    a = 7 * n
-    K = wf[a:a + N_STAGES * n].reshape((N_STAGES, n))
-    a += N_STAGES * n
-    J = wf[a:a + n * n].reshape((n, n))
-    a += n * n
-    E = wf[a:a + n * n].reshape((n, n))
-    a += n * n
-    u = wf[a:a + n_in]
-    out = wf[a + n_in:a + n_in + n_out]
+    u = wf[7 * n:7 * n + n_in]
+    out = wf[7 * n + n_in:7 * n + n_in + n_out]
     piv = wi[:n]
     copy_to(y0, y)
     for i in range(n):

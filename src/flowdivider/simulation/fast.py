@@ -32,6 +32,7 @@ from flowdivider.model import (
     JAC_PATTERN,
     N_INPUTS,
     N_OUTPUTS,
+    N_PARAMS,
     N_STATES,
     STATE_SCALE,
     check_params,
@@ -119,11 +120,9 @@ _helper_started = False  # at most one helper per process
 
 
 def precompile_kernel() -> None:
-    """Compile (or load) the integrator kernel into numba's disk cache, and the metric
-    core (:mod:`flowdivider.analysis._metrics_core`, which a run needs after the
-    kernel): one tiny call of each with the argument types of every run.  What the
-    helper process of :func:`start_parallel_build` executes."""
-    from flowdivider.analysis._metrics_core import N_COLUMNS, metric_core
+    """Compile (or load) the integrator kernel into numba's disk cache: one tiny run
+    through :func:`run_fast`, so that its argument types are those of every run.  What
+    the helper process of :func:`start_parallel_build` executes."""
     from flowdivider.design import ValveDesign
     from flowdivider.model import build_params
     from flowdivider.scenarios.signals import Constant, segments
@@ -135,21 +134,20 @@ def precompile_kernel() -> None:
         [Constant(0.0)] * (N_INPUTS - 4)
     run_fast(np.zeros(N_STATES), build_params(d, sizing=s), segments(sig, 1e-6),
              np.array([0.0, 1e-6]), max_steps=2)
-    t, q, share = np.linspace(0.0, 1.0, 5), np.ones((1, 5)), np.full(1, 0.5)
-    metric_core(t, q, q, q, share, share, 0.25, 0.5, 0.005, 0.25, np.empty((1, N_COLUMNS)))
 
 
 def start_parallel_build(dispatcher: object = None) -> None:
     """On a cold cache: build the integrator kernel in a second process while this one
     compiles the rest (the static solve, the outputs), then load it from the cache.
 
-    The integrator is the largest compile (about half of the core; the helper also
-    builds the metric core, which a run needs only after the integrator) and numba
-    compiles one function at a time per process, so on two cores the first run on a
-    fresh machine takes about half the time of the sum.  A :data:`~flowdivider.
-    simulation._jit.COLD_CACHE_HOOKS` entry (run when the first function of the core is
-    compiled); nothing happens in the helper itself, or when the first compile is the
-    integrator (nothing left to overlap).  A helper that fails or is too slow only
+    The integrator is the largest compile (about half of the core) and numba compiles
+    one function at a time per process, so on two cores the first run on a fresh
+    machine takes about half the time of the sum: this process builds the static solve
+    and, while it waits for the helper, the post-processing
+    (:func:`await_parallel_build`).  A :data:`~flowdivider.simulation._jit.
+    COLD_CACHE_HOOKS` entry (run when the first function of the core is compiled);
+    nothing happens in the helper itself, or when the first compile is the integrator
+    (nothing left to overlap).  A helper that fails or is too slow only
     costs the time: the kernel is then compiled here.
     """
     global _helper, _helper_started
@@ -168,16 +166,36 @@ def start_parallel_build(dispatcher: object = None) -> None:
             stderr=subprocess.DEVNULL)
 
 
+def _warm_postprocessing() -> None:
+    """Compile (or load) what a run needs after the integrator, with the argument types
+    of every run: the output and input series (:mod:`flowdivider.simulation._outputs`)
+    and the metric core (:mod:`flowdivider.analysis._metrics_core`)."""
+    from flowdivider.analysis._metrics_core import N_COLUMNS, metric_core
+    from flowdivider.scenarios.signals import Constant, segments
+    from flowdivider.simulation._outputs import inputs_at, outputs_series_nb
+
+    sig = [Constant(0.0)] * N_INPUTS
+    U = inputs_at(segments(sig, 1.0), sig, np.array([0.0, 1.0]))
+    outputs_series_nb(np.zeros((2, N_STATES)), np.ones(N_PARAMS), U)
+    t, q, share = np.linspace(0.0, 1.0, 5), np.ones((1, 5)), np.full(1, 0.5)
+    metric_core(t, q, q, q, share, share, 0.25, 0.5, 0.005, 0.25, np.empty((1, N_COLUMNS)))
+
+
 def await_parallel_build() -> None:
     """Wait (at most :data:`PRECOMPILE_WAIT`) for the helper of :func:`start_parallel_build`,
     if one runs, before the first call of the integrator kernel (which then loads the
-    helper's build from the cache)."""
+    helper's build from the cache); meanwhile build here what a run needs after the
+    integrator (:func:`_warm_postprocessing`), which would otherwise follow the wait."""
     global _helper
     if _helper is None:
         return
     with _build_lock:
         h, _helper = _helper, None
     if h is not None:
+        try:
+            _warm_postprocessing()
+        except Exception:  # noqa: BLE001 - a head start only; the run compiles it anyway
+            pass
         try:
             h.wait(timeout=PRECOMPILE_WAIT)
         except subprocess.TimeoutExpired:

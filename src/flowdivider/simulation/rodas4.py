@@ -108,7 +108,7 @@ from flowdivider.simulation._rodas4_steps import (
     record_failure,
     solution_and_error,
     solve_stage,
-    work_sizes,
+    work_arrays,
     work_views,
 )
 
@@ -365,11 +365,12 @@ def _kernel(suffix: str, segment, n_out: int, key: float, cache: bool):
     """The compiled entry point over designs ``lo..hi-1`` (releases the GIL)."""
 
     @tagged(suffix, register_jitable)
-    def solve_one(y0, p, segt, segK, segT, segU, nseg, t_out, o, Yo, info, wf, wi):
+    def solve_one(y0, p, segt, segK, segT, segU, nseg, t_out, o, Yo, info, wf, wK, wJ, wE,
+                  wi):
         fill(info, 0.0)
         info[I_TFAIL] = np.nan
         info[I_HFAIL] = np.nan
-        w = work_views(wf, wi, y0, segU.shape[2], n_out)
+        w = work_views(wf, wK, wJ, wE, wi, y0, segU.shape[2], n_out)
         io = fill_rows(t_out, 0, segt[0, 0], w.y, Yo)
         status = ST_OK
         for s in range(nseg):
@@ -387,13 +388,13 @@ def _kernel(suffix: str, segment, n_out: int, key: float, cache: bool):
     # _nrt=False: no reference counting (and no allocation) inside; see work_views
     @tagged(suffix, numba.njit(cache=cache, nogil=True, error_model="numpy", _nrt=False))
     def kernel(lo, hi, Y0, P, segt, segK, segT, segU, nseg, t_out, rtol, atol, jscale,
-               max_steps, h_max, tdep, Yout, info, wf, wi):
+               max_steps, h_max, tdep, Yout, info, wf, wK, wJ, wE, wi):
         o = Opts(rtol, atol, jscale, max_steps, h_max, tdep)
         ms = segt.shape[0]
         for d in range(lo, hi):
             ds = d if ms > 1 else 0
             solve_one(Y0[d], P[d], segt[ds], segK[ds], segT[ds], segU[ds], nseg[ds],
-                      t_out, o, Yout[d], info[d], wf, wi)
+                      t_out, o, Yout[d], info[d], wf, wK, wJ, wE, wi)
         stamp(key)
 
     return kernel
@@ -409,11 +410,12 @@ class Integrator:
 
     Built by :func:`make_integrator`; run with :func:`integrate` / :func:`integrate_batch`.
     ``kernel(lo, hi, Y0, P, segt, segK, segT, segU, nseg, t_out, rtol, atol, jscale,
-    max_steps, h_max, tdep, Yout, info, wf, wi)`` integrates the designs ``lo..hi-1`` of
-    packed arrays (:mod:`flowdivider.simulation._packing`) and releases the GIL, so
-    threads can share a batch; ``info (m, N_INFO)`` receives the ``I_*`` entries and
-    ``wf``, ``wi`` are the caller's work buffers (``_rodas4_steps.work_sizes(n_states,
-    n_inputs, n_out)``, one pair per thread: the kernel allocates nothing).  The kernel is
+    max_steps, h_max, tdep, Yout, info, wf, wK, wJ, wE, wi)`` integrates the designs
+    ``lo..hi-1`` of packed arrays (:mod:`flowdivider.simulation._packing`) and releases
+    the GIL, so threads can share a batch; ``info (m, N_INFO)`` receives the ``I_*``
+    entries and ``wf, wK, wJ, wE, wi`` are the caller's work buffers
+    (``_rodas4_steps.work_arrays(n_states, n_inputs, n_out)``, one set per thread: the
+    kernel allocates nothing).  The kernel is
     generic in the sizes: one compiled ``rhs`` may serve several problems
     (``dataclasses.replace(integ, n_states=..., n_inputs=...)``).
     """
@@ -579,10 +581,8 @@ def _run(integ: Integrator, Y0: np.ndarray, P: np.ndarray, segs_list, t_out, rto
     args = (Y0, P, *packed, t, rtol, atol, js, max_steps, h_max,
             bool(integ.time_dependent), Yout, info)
     workers = n_workers() if workers is None else max(1, int(workers))
-    nf, ni = work_sizes(n, integ.n_inputs, integ.n_out)
-
-    def run(lo: int, hi: int) -> None:  # one pair of work buffers per call (thread)
-        integ.kernel(lo, hi, *args, np.empty(nf), np.zeros(ni, dtype=np.int64))
+    def run(lo: int, hi: int) -> None:  # one set of work buffers per call (thread)
+        integ.kernel(lo, hi, *args, *work_arrays(n, integ.n_inputs, integ.n_out))
 
     if not parallel or workers == 1 or m < 2:
         run(0, m)
