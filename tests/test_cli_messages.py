@@ -138,23 +138,46 @@ def test_cold_cache_builds_the_integrator_in_a_second_process(tmp_path):
     assert float(ess) == simulate().metrics["ess_percent"]
 
 
-def test_no_helper_in_the_helper_nor_for_the_integrator_itself(monkeypatch):
-    """The parallel build starts no process inside the helper (no cascade) and none
-    when the first compile is the integrator itself (nothing to overlap)."""
-    from types import SimpleNamespace
-
+def test_parallel_build_starts_only_for_a_fast_simulation_on_a_cold_cache(monkeypatch):
+    """The helper starts only when the cache is cold and a fast simulation has begun
+    (in either order), once per process; never inside the helper, on one core, or once
+    the kernel is built in this process."""
     from flowdivider.simulation import fast
 
     started = []
-    monkeypatch.setattr(fast.subprocess, "Popen", lambda *a, **k: started.append(a))
-    monkeypatch.setattr(fast, "_helper_started", False)
-    monkeypatch.setenv(fast.PRECOMPILE_ENV, "1")
-    fast.start_parallel_build(None)
-    monkeypatch.delenv(fast.PRECOMPILE_ENV)
-    kernel = SimpleNamespace(py_func=SimpleNamespace(__name__="kernel_0123456789ab"))
-    fast.start_parallel_build(kernel)
+
+    def fresh(cores: int = 2, built: bool = False) -> None:
+        started.clear()
+        monkeypatch.setattr(fast.subprocess, "Popen", lambda *a, **k: started.append(a))
+        for name, value in (("_helper_started", False), ("_helper", None),
+                            ("_cold_cache", False), ("_integration_expected", False)):
+            monkeypatch.setattr(fast, name, value)
+        monkeypatch.setattr(fast, "_usable_cores", lambda: cores)
+        monkeypatch.setattr(fast, "MODEL_INTEGRATOR", SimpleNamespace(
+            kernel=SimpleNamespace(signatures=["built"] if built else [])))
+        monkeypatch.delenv(fast.PRECOMPILE_ENV, raising=False)
+
+    fresh()
+    fast._on_cold_cache()  # cold, but nothing integrates (stability, metrics)
     assert started == []
-    fast.start_parallel_build(None)
-    fast.start_parallel_build(None)  # once per process
+    fast.expect_integration()  # ... then a simulation: now
     assert len(started) == 1
-    monkeypatch.setattr(fast, "_helper", None)
+    fast.expect_integration()
+    fast._on_cold_cache()
+    assert len(started) == 1  # once per process
+    fresh()
+    fast.expect_integration()  # a simulation first, the cold compile after
+    assert started == []
+    fast._on_cold_cache()
+    assert len(started) == 1
+    for kwargs in ({"cores": 1}, {"built": True}):
+        fresh(**kwargs)
+        fast.expect_integration()
+        fast._on_cold_cache()
+        assert started == [], kwargs
+    fresh()
+    monkeypatch.setenv(fast.PRECOMPILE_ENV, "1")  # inside the helper
+    fast.expect_integration()
+    fast._on_cold_cache()
+    assert started == []
+    fresh()  # leave no fake helper behind

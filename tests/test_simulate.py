@@ -209,3 +209,18 @@ def test_stack_rows_is_np_stack_and_copies_only_when_it_must():
         assert np.array_equal(got, np.stack(rows)), name
         assert np.shares_memory(got, B) is view, name
     assert not stack_rows([B[1], B[2]]).flags.writeable
+    assert not stack_rows([B[1]]).flags.writeable
+
+
+def test_a_scenario_time_given_as_a_numpy_scalar_still_simulates():
+    """The output grid is cached per distinct grid; a numpy 0-d field (not hashable)
+    gives the same grid and run as the float."""
+    from dataclasses import replace
+
+    from flowdivider.scenarios import standard_test
+
+    sc = standard_test()
+    odd = replace(sc, step_time=np.array(sc.step_time))
+    assert np.array_equal(odd.output_times(), sc.output_times())
+    assert simulate(None, odd).metrics["ess_percent"] == simulate(None, sc).metrics[
+        "ess_percent"]

@@ -877,3 +877,10 @@ def test_compiled_jacobian_is_the_central_difference_to_the_bit(table3):
     for bad in (np.zeros(m.N_STATES), -steps, steps[:-1], np.full(m.N_STATES, np.nan)):
         with pytest.raises(ParameterError, match="steps must be positive"):
             jacobian_compiled(lin.y0, lin.p, lin.u, bad)
+    # the compiled loops do not check bounds: short vectors are refused before them
+    for name, args in (("y", (lin.y0[:3], lin.p, lin.u)), ("p", (lin.y0, lin.p[:5], lin.u)),
+                       ("u", (lin.y0, lin.p, lin.u[:2]))):
+        with pytest.raises(ParameterError, match=f"{name} must have shape"):
+            jacobian_compiled(*args, steps)
+        with pytest.raises(ParameterError, match=f"{name} must have shape"):
+            rhs_compiled(*args)

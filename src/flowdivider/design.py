@@ -51,10 +51,11 @@ FIXED = "paper Sec. 4: fixed for the optimisation (manufacturer's estimate)"
 
 
 @functools.cache
-def _field_checks() -> tuple[tuple[str, float, float, bool, bool, str], ...]:
-    """Each :class:`ValveDesign` field's ``(name, low, high, low_open, high_open, unit)``."""
+def _field_checks(cls: type) -> tuple[tuple[str, float, float, bool, bool, str], ...]:
+    """Each field's ``(name, low, high, low_open, high_open, unit)`` of the
+    :class:`ValveDesign` class ``cls`` (a subclass's own fields included)."""
     out = []
-    for f in dataclasses.fields(ValveDesign):
+    for f in dataclasses.fields(cls):
         md = f.metadata
         lo, hi = md["bounds"]
         out.append((f.name, lo, hi, md["low_open"], md["high_open"],
@@ -199,7 +200,7 @@ class ValveDesign:
         # A finite float inside its bounds passes as it is (an optimiser builds thousands
         # of designs: the full checks cost 0.25 ms a design); anything else goes through
         # the full checks, which convert it or name the field and its range.
-        for name, lo, hi, low_open, high_open, unit in _field_checks():
+        for name, lo, hi, low_open, high_open, unit in _field_checks(type(self)):
             v = getattr(self, name)
             if type(v) is float and math.isfinite(v) and (lo < v if low_open else lo <= v) \
                     and (v < hi if high_open else v <= hi):

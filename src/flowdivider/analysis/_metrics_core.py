@@ -7,9 +7,9 @@ the settling time and the drift of the error), written as scalar loops so that o
 record costs microseconds instead of a hundred numpy calls (the Python
 post-processing of a run was longer than its compiled integration).
 
-Every function is ``register_jitable``: compiled into :func:`metric_core`, and plain
-Python when called from Python (``metrics.integrate`` uses :func:`trapezoid_weights`
-that way).  Units: times [s], flows [m^3/s], volumes [m^3].
+Every function is ``register_jitable``: compiled into :func:`metric_core` (and
+:func:`trapezoid_integral`, ``metrics.integrate``), plain Python when called from
+Python.  Units: times [s], flows [m^3/s], volumes [m^3].
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from numba.extending import register_jitable
 
 from flowdivider.simulation._jit import source_key, stamp, tag, tagged
 
-__all__ = ["COLUMNS", "interp_at", "metric_core", "trapezoid_weights"]
+__all__ = ["COLUMNS", "interp_at", "metric_core", "trapezoid_integral", "trapezoid_weights"]
 
 #: the columns of :func:`metric_core`'s result, in order
 COLUMNS = ("q_l1ss", "q_l2ss", "qs_ss", "ecu", "vs", "settling_time", "ecudy", "ss_drift")
@@ -196,7 +196,16 @@ def _build(key: float):
             res[r, 6] = ecudy
             res[r, 7] = _drift(tp, ep, ws, t_end)
 
-    return metric_core
+    @tagged(tag("integral", key), njit(cache=True, nogil=True, error_model="numpy"))
+    def trapezoid_integral(t, y, a, b):
+        """The trapezoid integral of the samples ``y(t)`` over ``[a, b]``
+        (:func:`trapezoid_weights`)."""
+        stamp(key)
+        w = np.empty(t.size)
+        trapezoid_weights(t, a, b, w)
+        return _dot(y, w)
+
+    return metric_core, trapezoid_integral
 
 
 def _sources() -> list:
@@ -206,5 +215,6 @@ def _sources() -> list:
     return [here, here.parent.parent / "simulation" / "_jit.py"]
 
 
-#: ``metric_core(t, Q1, Q2, QS, s1, s2, step_time, t_cum, band, win, res)``, compiled
-metric_core = _build(source_key(_sources()))
+#: ``metric_core(t, Q1, Q2, QS, s1, s2, step_time, t_cum, band, win, res)`` and
+#: ``trapezoid_integral(t, y, a, b)``, compiled
+metric_core, trapezoid_integral = _build(source_key(_sources()))

@@ -36,7 +36,7 @@ from dataclasses import dataclass, fields
 
 import numpy as np
 
-from flowdivider.analysis._metrics_core import N_COLUMNS, metric_core, trapezoid_weights
+from flowdivider.analysis._metrics_core import N_COLUMNS, metric_core, trapezoid_integral
 from flowdivider.errors import ParameterError
 from flowdivider.steady import desired_flows, desired_shares
 from flowdivider.validate import finite, finite_array, in_range, positive
@@ -164,10 +164,8 @@ def integrate(t: np.ndarray, y: np.ndarray, a: float, b: float) -> float:
     a, b : float
         Limits [s], ``t[0] <= a <= b <= t[-1]``.
     """
-    t = np.asarray(t, dtype=float)
-    w = np.empty(t.size)
-    trapezoid_weights(t, float(a), float(b), w)
-    return float(np.asarray(y, dtype=float) @ w)
+    return float(trapezoid_integral(_plain(np.asarray(t)), _plain(np.asarray(y)), float(a),
+                                    float(b)))
 
 
 # ---- stage 1: the inputs, checked, as rows (m, n) on the times t (n,)

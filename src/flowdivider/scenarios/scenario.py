@@ -366,8 +366,9 @@ class Scenario:
     @cached_property
     def _output_grid(self) -> np.ndarray:
         dt_late = 10.0 * self.dt_out if self.dt_late is None else self.dt_late
-        return _output_grid(self.step_time, self.t_end, self.dt_out, self.dt_fine, dt_late,
-                            self.late_span, self.fine_span)
+        return _output_grid(*(float(v) for v in (self.step_time, self.t_end, self.dt_out,
+                                                   self.dt_fine, dt_late, self.late_span,
+                                                   self.fine_span)))
 
     def _signals(self, d: ValveDesign, loads, qs: float, q1: float, q2: float,
                  rho: float | None = None):

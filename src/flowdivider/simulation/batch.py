@@ -183,6 +183,10 @@ def simulate_batch(designs: Sequence[ValveDesign], scenario: Scenario | None = N
                    metrics, parallel, keep_series)
     acc = _Collector(len(designs), opt)
     chunks = [range(c0, min(len(designs), c0 + chunk)) for c0 in range(0, len(designs), chunk)]
+    if backend == "fast":  # on a cold cache the integrator builds alongside (fast.py)
+        from flowdivider.simulation.fast import expect_integration
+
+        expect_integration()
     if backend == "scipy":
         for idx in chunks:
             for i, prep in acc.prepare(scenario, designs, idx).items():

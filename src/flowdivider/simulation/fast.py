@@ -18,16 +18,19 @@ The names of those modules that callers used to import from here are re-exported
 
 from __future__ import annotations
 
+import atexit
 import os
 import subprocess
 import sys
 import threading
 from collections.abc import Sequence
+from pathlib import Path
 
 import numba
 import numpy as np
 from numba.extending import register_jitable
 
+from flowdivider.errors import ParameterError
 from flowdivider.model import (
     JAC_PATTERN,
     N_INPUTS,
@@ -82,6 +85,8 @@ __all__ = [
     "integrate_batch",
     "make_integrator",
     "model_sources",
+    "await_parallel_build",
+    "expect_integration",
     "precompile_kernel",
     "start_parallel_build",
     "jacobian_compiled",
@@ -112,11 +117,14 @@ MODEL_INTEGRATOR = make_integrator(model_rhs, N_STATES, N_INPUTS, N_OUTPUTS, key
 # ---------------------------------------------------------------- a cold cache, in parallel
 #: set in the helper process that builds the integrator kernel (it starts no helper)
 PRECOMPILE_ENV = "FLOWDIVIDER_PRECOMPILE_CHILD"
-#: longest wait for the helper [s]; past it this process compiles the kernel itself
-PRECOMPILE_WAIT = 300.0
-_build_lock = threading.Lock()
+#: longest wait for the helper [s] (its build takes ~10 s); past it this process
+#: stops it and compiles the kernel itself
+PRECOMPILE_WAIT = 60.0
+_build_lock = threading.RLock()
 _helper: subprocess.Popen | None = None  # the running helper, if any
 _helper_started = False  # at most one helper per process
+_cold_cache = False  # a flowdivider kernel has been compiled here (the cache was cold)
+_integration_expected = False  # a fast simulation has started in this process
 
 
 def precompile_kernel() -> None:
@@ -136,34 +144,68 @@ def precompile_kernel() -> None:
              np.array([0.0, 1e-6]), max_steps=2)
 
 
-def start_parallel_build(dispatcher: object = None) -> None:
-    """On a cold cache: build the integrator kernel in a second process while this one
-    compiles the rest (the static solve, the outputs), then load it from the cache.
+def _usable_cores() -> int:
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
+
+
+def start_parallel_build() -> None:
+    """Build the integrator kernel in a second process while this one compiles the rest
+    (the static solve, then the post-processing while it waits), then load it from the
+    cache (:func:`await_parallel_build`).
 
     The integrator is the largest compile (about half of the core) and numba compiles
     one function at a time per process, so on two cores the first run on a fresh
-    machine takes about half the time of the sum: this process builds the static solve
-    and, while it waits for the helper, the post-processing
-    (:func:`await_parallel_build`).  A :data:`~flowdivider.simulation._jit.
-    COLD_CACHE_HOOKS` entry (run when the first function of the core is compiled);
-    nothing happens in the helper itself, or when the first compile is the integrator
-    (nothing left to overlap).  A helper that fails or is too slow only
-    costs the time: the kernel is then compiled here.
+    machine takes about half the time of the sum.  Started only when both hold: the
+    cache is cold (:func:`_on_cold_cache`) and a fast simulation has begun
+    (:func:`expect_integration`), so a command that never integrates (``stability``,
+    ``metrics``) starts none; at most once per process, never inside the helper, never
+    on a single core or without an interpreter to run, and not once the kernel is
+    built.  A helper that fails or is too slow only costs the time (the kernel is then
+    compiled here); one still running at exit is stopped (:func:`_stop_helper`).
     """
     global _helper, _helper_started
-    if os.environ.get(PRECOMPILE_ENV) or getattr(
-            getattr(dispatcher, "py_func", None), "__name__", "").startswith("kernel_"):
+    if _helper_started or os.environ.get(PRECOMPILE_ENV) or not sys.executable \
+            or _usable_cores() < 2 or MODEL_INTEGRATOR.kernel.signatures:
         return
     with _build_lock:
         if _helper_started:
             return
         _helper_started = True
-        env = dict(os.environ, **{PRECOMPILE_ENV: "1"})
-        _helper = subprocess.Popen(
-            [sys.executable, "-c",
-             "from flowdivider.simulation.fast import precompile_kernel; precompile_kernel()"],
-            env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
-            stderr=subprocess.DEVNULL)
+        # the helper imports this very package, wherever it was imported from
+        root = str(Path(__file__).resolve().parents[2])
+        path = os.pathsep.join(filter(None, (root, os.environ.get("PYTHONPATH"))))
+        env = dict(os.environ, **{PRECOMPILE_ENV: "1", "PYTHONPATH": path})
+        try:
+            _helper = subprocess.Popen(
+                [sys.executable, "-c",
+                 "from flowdivider.simulation.fast import precompile_kernel; "
+                 "precompile_kernel()"],
+                env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
+                stderr=subprocess.DEVNULL)
+        except OSError:  # no helper: this process compiles the kernel when it needs it
+            _helper = None
+
+
+def _on_cold_cache(dispatcher: object = None) -> None:
+    """The :data:`~flowdivider.simulation._jit.COLD_CACHE_HOOKS` entry: the cache is cold;
+    start the helper if a fast simulation is under way (else
+    :func:`expect_integration` will)."""
+    global _cold_cache
+    _cold_cache = True
+    if _integration_expected:
+        start_parallel_build()
+
+
+def expect_integration() -> None:
+    """A fast simulation begins (``simulate``, ``simulate_batch`` with the fast
+    backend): if the cache is known to be cold, start the helper now."""
+    global _integration_expected
+    _integration_expected = True
+    if _cold_cache:
+        start_parallel_build()
 
 
 def _warm_postprocessing() -> None:
@@ -185,13 +227,15 @@ def await_parallel_build() -> None:
     """Wait (at most :data:`PRECOMPILE_WAIT`) for the helper of :func:`start_parallel_build`,
     if one runs, before the first call of the integrator kernel (which then loads the
     helper's build from the cache); meanwhile build here what a run needs after the
-    integrator (:func:`_warm_postprocessing`), which would otherwise follow the wait."""
+    integrator (:func:`_warm_postprocessing`), which would otherwise follow the wait.
+    Other threads arriving meanwhile wait for the same helper (the lock)."""
     global _helper
     if _helper is None:
         return
     with _build_lock:
-        h, _helper = _helper, None
-    if h is not None:
+        h = _helper
+        if h is None:
+            return
         try:
             _warm_postprocessing()
         except Exception:  # noqa: BLE001 - a head start only; the run compiles it anyway
@@ -200,9 +244,21 @@ def await_parallel_build() -> None:
             h.wait(timeout=PRECOMPILE_WAIT)
         except subprocess.TimeoutExpired:
             h.kill()
+            h.wait()
+        _helper = None
 
 
-COLD_CACHE_HOOKS.append(start_parallel_build)
+@atexit.register
+def _stop_helper() -> None:
+    """At exit, stop a helper nobody waited for (its work is lost, the cache stays
+    consistent: numba writes each entry whole) and reap it."""
+    h = _helper
+    if h is not None and h.poll() is None:
+        h.kill()
+        h.wait()
+
+
+COLD_CACHE_HOOKS.append(_on_cold_cache)
 
 
 def run_fast(y0: np.ndarray, p: np.ndarray, segs: list[Segment], t_out: np.ndarray,
@@ -312,11 +368,28 @@ _rhs_kernel = _build_rhs_kernel(VALVE_KEY)
 _NO_STEPS = np.empty(0)
 
 
+def _model_args(y, p, u) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``y, p, u`` as contiguous float vectors of the model's sizes (the compiled loops
+    index them without bounds checks: a short vector would be read or written past its
+    end)."""
+    out = []
+    for name, a, n in (("y", y, N_STATES), ("p", p, N_PARAMS), ("u", u, N_INPUTS)):
+        a = np.ascontiguousarray(a, dtype=float)
+        if a.shape != (n,):
+            raise ParameterError(f"{name} must have shape ({n},), got {a.shape}")
+        out.append(a)
+    return out[0], out[1], out[2]
+
+
 def rhs_compiled(y: np.ndarray, p: np.ndarray, u: np.ndarray) -> np.ndarray:
-    """``d state/dt`` from the compiled model (the fast backend's right-hand side)."""
-    return _rhs_kernel(np.ascontiguousarray(y, dtype=float),
-                       np.ascontiguousarray(p, dtype=float),
-                       np.ascontiguousarray(u, dtype=float), _NO_STEPS)[0]
+    """``d state/dt`` from the compiled model (the fast backend's right-hand side).
+
+    Raises
+    ------
+    ParameterError
+        If ``y``, ``p`` or ``u`` is not a vector of the model's size.
+    """
+    return _rhs_kernel(*_model_args(y, p, u), _NO_STEPS)[0]
 
 
 def jacobian_compiled(y: np.ndarray, p: np.ndarray, u: np.ndarray, steps: np.ndarray
@@ -330,18 +403,18 @@ def jacobian_compiled(y: np.ndarray, p: np.ndarray, u: np.ndarray, steps: np.nda
     Raises
     ------
     ParameterError
-        For steps that are not positive, one per state.
+        For steps that are not positive, one per state, or ``y``, ``p``, ``u`` not
+        vectors of the model's sizes.
     SolverError
         If the Jacobian is not finite.
     """
-    from flowdivider.errors import ParameterError, SolverError
+    from flowdivider.errors import SolverError
 
     h = np.ascontiguousarray(steps, dtype=float)
     if h.shape != (N_STATES,) or not np.all(h > 0) or not np.all(np.isfinite(h)):
         raise ParameterError(f"steps must be positive and finite, one per state "
                              f"({N_STATES})")
-    A = _rhs_kernel(np.ascontiguousarray(y, dtype=float), np.ascontiguousarray(p, dtype=float),
-                    np.ascontiguousarray(u, dtype=float), h)[1]
+    A = _rhs_kernel(*_model_args(y, p, u), h)[1]
     if not np.all(np.isfinite(A)):
         raise SolverError("the model's Jacobian is not finite at the linearised state")
     return A

@@ -425,6 +425,8 @@ class Integrator:
     n_inputs: int
     time_dependent: bool = False
     name: str = "rhs"
+    #: length of the ``out`` work array the rhs writes (``make_integrator`` sets it;
+    #: one built by hand must give the rhs's own, the kernel does not check it)
     n_out: int = 1
 
 

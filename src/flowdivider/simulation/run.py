@@ -137,7 +137,9 @@ def stack_rows(arrays: Sequence[np.ndarray]) -> np.ndarray:
     histories when no run was continued, ~10 MB a chunk) are viewed as one."""
     a0 = arrays[0]
     if len(arrays) == 1:
-        return a0[None]
+        v = a0[None]
+        v.flags.writeable = False  # a view like the others: read-only
+        return v
     p0, n = a0.__array_interface__["data"][0], a0.nbytes
     if a0.base is not None and n and all(
             a.base is a0.base and a.shape == a0.shape and a.dtype == a0.dtype
@@ -294,6 +296,10 @@ def simulate(design: ValveDesign | None = None, scenario: Scenario | None = None
     check_backend(backend)
     design, scenario = check_design(design), check_scenario(scenario)
     check_options(effects, rtol, atol, metrics)
+    if backend == "fast":  # on a cold cache the integrator builds alongside (fast.py)
+        from flowdivider.simulation.fast import expect_integration
+
+        expect_integration()
     prep = scenario.prepare(design, effects)
     y0 = initial_state(prep, compiled=backend == "fast")
     Y, stats = integrate(prep, y0, backend, rtol, atol)
