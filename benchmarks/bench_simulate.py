@@ -12,8 +12,8 @@ Measures, on this machine:
   design on a subsample of the same designs, times 1000: running 1000 reference runs
   would take ~10 minutes and measure nothing new);
 * peak memory (resident set) of a process that runs the batch;
-* a fresh machine's first run (empty compile cache) and the first call in a fresh
-  process with the cache warm;
+* a fresh machine's first run (empty compile cache; the fastest of three, all three
+  printed) and the first call in a fresh process with the cache warm;
 * the largest difference between the backends' load flows and metrics.
 
 Each run ends when steady (simulation/steadiness.py): the standard test of Table 3 is
@@ -149,7 +149,10 @@ def main() -> None:
                            capture_output=True, text=True, check=True)
     b = json.loads(child.stdout.strip().splitlines()[-1])
     first = _first_call()
-    compile_s, announced = _fresh_compile()
+    # three fresh machines (empty caches): the fastest, as for the repeats above, and all
+    trials = [_fresh_compile() for _ in range(3)]
+    compile_s, announced = min(trials)[0], all(a for _, a in trials)
+    compile_all = ", ".join(f"{c:.1f}" for c, _ in trials)
     rows = [
         ("standard test, scipy reference (Radau), fastest (median) of "
          f"{a.repeats}", f"{t_ref * 1e3:.1f} ms ({med_ref * 1e3:.1f} ms)"),
@@ -163,8 +166,9 @@ def main() -> None:
          f"{t_ref_design * b['n']:.0f} s"),
         ("speed-up, batch against reference runs", f"{t_ref_design * b['n'] / b['wall']:.0f}x"),
         ("peak memory of the batch process (RSS)", f"{b['peak_rss'] / 2**20:.0f} MiB"),
-        ("first run on a fresh machine (empty compile cache: compile + run)",
-         f"{compile_s:.1f} s{', announced on stderr' if announced else ', NOT announced'}"),
+        ("first run on a fresh machine (empty compile cache: compile + run), fastest of 3",
+         f"{compile_s:.1f} s ({compile_all} s)"
+         f"{', announced on stderr' if announced else ', NOT announced'}"),
         ("first call in a fresh process (import + cached compile + run)", f"{first:.2f} s"),
         ("largest load-flow difference between backends", f"{dq * 100:.4f} % of Q_s"),
         ("largest metric difference between backends", f"{dm * 100:.3f} %"),
