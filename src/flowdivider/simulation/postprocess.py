@@ -43,24 +43,44 @@ def series(prep: Prepared, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def load_flows(prep: Prepared, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Inputs, and the leading columns of the outputs array up to the load flows, in
-    which only the load-flow columns are filled.
+    which only the load-flow columns are filled: :func:`load_flows_rows` of one run.
 
     :func:`summaries` reads no other output, so a batch that keeps no time series
-    computes (and stacks) only these: ``Q_L = Cd A_L f(P_L - P_c) + A_c dy/dt`` (paper
-    Eq. 2 and a cylinder's swept flow, the model's load law, the same ``orifice_flow``
-    as ``model_eval``).
+    computes (and stacks) only these.
+    """
+    UU, OUT = load_flows_rows([prep], [Y])
+    return UU[0], OUT[0]
+
+
+def load_flows_rows(preps: Sequence[Prepared], Ys: Sequence[np.ndarray]
+                    ) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`load_flows` of runs on one output grid at once: ``UU (m, n, N_INPUTS)``
+    and ``OUT (m, n, k)``, one array each, so that the rows a batch later stacks are
+    views of one buffer (:func:`~flowdivider.simulation.run.stack_rows` copies
+    nothing).  ``Q_L = Cd A_L f(P_L - P_c) + A_c dy/dt`` (paper Eq. 2 and a cylinder's
+    swept flow: the model's load law, the same ``orifice_flow`` as ``model_eval``),
+    with each run's own parameters.
     """
     from flowdivider.physics import orifice_flow
     from flowdivider.simulation._outputs import inputs_at
+    from flowdivider.simulation.run import stack_rows
 
-    U = inputs_at(prep.segs, prep.signals, prep.t_out)
-    p = prep.p
-    out = np.zeros((Y.shape[0], max(m.O_QL1, m.O_QL2) + 1))
-    out[:, m.O_QL1] = orifice_flow(p[m.P_CD] * U[:, m.U_AL1], Y[:, m.S_PL1] - Y[:, m.S_PC1],
-                                   p[m.P_RHO], p[m.P_PCR]) + p[m.P_AC1] * Y[:, m.S_YD1]
-    out[:, m.O_QL2] = orifice_flow(p[m.P_CD] * U[:, m.U_AL2], Y[:, m.S_PL2] - Y[:, m.S_PC2],
-                                   p[m.P_RHO], p[m.P_PCR]) + p[m.P_AC2] * Y[:, m.S_YD2]
-    return U, out
+    n = Ys[0].shape[0]
+    UU = np.empty((len(preps), n, m.N_INPUTS))
+    for j, prep in enumerate(preps):
+        UU[j] = inputs_at(prep.segs, prep.signals, prep.t_out)
+    Y = stack_rows(Ys)
+    P = np.array([prep.p for prep in preps])
+
+    def col(i: int) -> np.ndarray:  # one parameter per run, against its samples
+        return P[:, i, None]
+
+    OUT = np.zeros((len(preps), n, max(m.O_QL1, m.O_QL2) + 1))
+    for o, a_l, pl, pc, ac, yd in ((m.O_QL1, m.U_AL1, m.S_PL1, m.S_PC1, m.P_AC1, m.S_YD1),
+                                   (m.O_QL2, m.U_AL2, m.S_PL2, m.S_PC2, m.P_AC2, m.S_YD2)):
+        OUT[:, :, o] = orifice_flow(col(m.P_CD) * UU[:, :, a_l], Y[:, :, pl] - Y[:, :, pc],
+                                    col(m.P_RHO), col(m.P_PCR)) + col(ac) * Y[:, :, yd]
+    return UU, OUT
 
 
 def settled_windows(t: np.ndarray, step_time: float) -> tuple[slice, slice]:

@@ -232,10 +232,15 @@ def until_steady(preps: Sequence[Prepared], Ys: Sequence[np.ndarray], stats: Seq
     :func:`~flowdivider.simulation.postprocess.load_flows`; pass ``series`` for every
     output), computed once: the check of the last round reuses them.
     """
-    from flowdivider.simulation.postprocess import load_flows, verdicts
+    from flowdivider.simulation.postprocess import load_flows, load_flows_rows, verdicts
 
     outputs = outputs or load_flows
-    res: list = [(p, Y, st, outputs(p, Y)) for p, Y, st in zip(preps, Ys, stats, strict=True)]
+    if outputs is load_flows and len(preps) > 1:  # all at once: rows of one array each
+        UU, OUT = load_flows_rows(preps, Ys)
+        UO = [(UU[j], OUT[j]) for j in range(len(preps))]
+    else:
+        UO = [outputs(p, Y) for p, Y in zip(preps, Ys, strict=True)]
+    res: list = [(p, Y, st, uo) for p, Y, st, uo in zip(preps, Ys, stats, UO, strict=True)]
     # a fixed record, or one at its limit, is never continued: no check needed
     todo = [r for r, p in enumerate(preps) if needs_longer_record(p, False, True)]
     while todo:
