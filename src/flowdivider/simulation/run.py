@@ -308,12 +308,14 @@ def simulate(design: ValveDesign | None = None, scenario: Scenario | None = None
     prep = scenario.prepare(design, effects)
     y0 = initial_state(prep, compiled=backend == "fast")
     Y, stats = integrate(prep, y0, backend, rtol, atol)
-    from flowdivider.simulation.postprocess import load_flows, verdicts
+    from flowdivider.simulation.postprocess import series, verdicts
 
-    # until_steady for one run: each record judged on its load flows (all the verdict
-    # reads), the whole series of outputs computed once, for the final record
-    while needs_longer_record(prep, False, True):
-        U, out = load_flows(prep, Y)
+    # until_steady for one run: each record's series judged, the last one's kept for
+    # finish (most runs are steady on their first record: one series in all)
+    while True:
+        U, out = series(prep, Y)
+        if not needs_longer_record(prep, False, True):
+            break
         steady, stable = verdicts([prep], Y[None], out[None], U[None])[0]
         if not needs_longer_record(prep, steady, stable):
             break
@@ -321,4 +323,4 @@ def simulate(design: ValveDesign | None = None, scenario: Scenario | None = None
         if isinstance(got, str):
             raise SolverError(got)
         prep, Y, stats = got[0], got[1], add_stats(stats, got[2])
-    return finish(prep, Y, backend, stats, effects, metrics)
+    return finish(prep, Y, backend, stats, effects, metrics, U_out=(U, out))
