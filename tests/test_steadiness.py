@@ -18,13 +18,16 @@ import numpy as np
 import pytest
 
 import flowdivider as fd
+from flowdivider.errors import ParameterError
 from flowdivider.simulation import run as run_mod
 from flowdivider.simulation import simulate, simulate_batch
 from flowdivider.simulation.steadiness import (
     DRIFT_TOL,
     V_REST,
     check_steadiness,
+    check_steadiness_rows,
     eq8_error,
+    final_window,
     projected_drift,
 )
 
@@ -209,3 +212,18 @@ def test_a_batch_continues_only_the_unsteady_rows(monkeypatch):
         assert s["record"] == single.record
         assert s["metrics"]["ess_percent"] == pytest.approx(
             single.metrics["ess_percent"], rel=1e-9, abs=1e-12)
+
+
+def test_rows_accept_the_error_on_the_final_window_only():
+    """``check_steadiness_rows`` reads the Eq. 8 error in the final window only, so the
+    window's samples give the same verdict, drift and standard error as the whole
+    record (a drifting and a steady row); any other length is refused, naming both."""
+    t = np.linspace(0.0, 2.0, 401)
+    E = np.vstack([0.05 + 0.02 * t, 0.05 + 0.0 * t])
+    sel = final_window(t, 0.4)
+    whole = check_steadiness_rows(t, E, 0.4)
+    part = check_steadiness_rows(t, E[:, sel], 0.4)
+    assert [r.to_dict() for r in whole] == [r.to_dict() for r in part]
+    assert [r.steady for r in whole] == [False, True]
+    with pytest.raises(ParameterError, match="E8 has 7 samples"):
+        check_steadiness_rows(t, E[:, :7], 0.4)

@@ -50,6 +50,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from flowdivider.errors import ParameterError
+
 #: spool speed below which the spool is at rest [m/s] (see the module docstring)
 V_REST = 1.0e-9
 #: largest projected drift of %E_ss over the post-disturbance record [points of %]
@@ -186,8 +188,8 @@ def check_steadiness_rows(t, E8, step_time: float, V=None, *, v_rest: float = V_
     horizon = float(t[-1] - step_time)
     E8w = E8[:, sel] if E8.shape[1] == t.size else E8
     if E8w.shape[1] != sel.stop - sel.start:
-        raise ValueError(f"E8 has {E8.shape[1]} samples: the record's {t.size} or its "
-                         f"final window's {sel.stop - sel.start} are accepted")
+        raise ParameterError(f"E8 has {E8.shape[1]} samples: the record's {t.size} or "
+                             f"its final window's {sel.stop - sel.start} are accepted")
     drift, se = projected_drift(t[sel], E8w, horizon)
     vmax = None if V is None else np.abs(np.atleast_2d(V)[:, sel]).max(axis=1)
     window = (float(t[sel][0]), float(t[-1]))
