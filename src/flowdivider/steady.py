@@ -185,7 +185,7 @@ def _ideal_guess_core(p, u, z):
     the spool position that balances the two branches' supply pressures (bisection on
     the notch areas).  Plain arithmetic, so numba can compile it for batches."""
     rho, cd = p[P_RHO_], p[P_CD_]
-    qs, f = u[0], min(max(u[1], 1e-6), 1 - 1e-6)
+    qs, f = u[m.U_QS], min(max(u[m.U_PHI], 1e-6), 1 - 1e-6)
     if p[m.P_ON_BRIDGE] == 0.0:
         f = 0.5  # a conventional divider: the ratio of its fixed orifices
     k = p[P_AO1_] / p[P_AO2_] * math.sqrt(1.0 / f - 1.0)
@@ -197,13 +197,13 @@ def _ideal_guess_core(p, u, z):
         PL1 = (u[m.U_F1] + cylinder_friction(yd1, p[m.P_BC1], p[m.P_FCC1], p[m.P_VCC])
                ) / p[m.P_AC1]
     else:
-        PL1 = u[4] + 0.5 * rho * (q1 / (cd * u[2])) ** 2
+        PL1 = u[m.U_PC1] + 0.5 * rho * (q1 / (cd * u[m.U_AL1])) ** 2
     if p[m.P_AC2] > 0.0:
         yd2 = q2 / p[m.P_AC2]
         PL2 = (u[m.U_F2] + cylinder_friction(yd2, p[m.P_BC2], p[m.P_FCC2], p[m.P_VCC])
                ) / p[m.P_AC2]
     else:
-        PL2 = u[5] + 0.5 * rho * (q2 / (cd * u[3])) ** 2
+        PL2 = u[m.U_PC2] + 0.5 * rho * (q2 / (cd * u[m.U_AL2])) ** 2
     dpo1 = 0.5 * rho * (q1 / (cd * p[P_AO1_])) ** 2
     dpo2 = 0.5 * rho * (q2 / (cd * p[P_AO2_])) ** 2
     h0, rn, nn, al = p[P_H0_], p[P_RN_], p[P_NN_], p[P_ALEAK_]
