@@ -384,18 +384,35 @@ def step_metrics_batch(t, q_l1, q_l2, step_time: float, t_cum: float = 0.2, qs=N
     t, Q1, Q2, step_time, t_cum, band = _check_record(t, q_l1, q_l2, step_time, t_cum, band)
     m = Q1.shape[0]
     s1, s2 = _desired_shares(m, phi_frac, flow_ratio, cda_ratio)
-    t_end = float(t[-1])
-    post_len = t_end - step_time  # > 0: step_time is at least t_cum before the end
+    post_len = float(t[-1]) - step_time  # > 0: step_time is at least t_cum before the end
     win = (min(SS_WINDOW_FRACTION * post_len, SS_WINDOW_MAX) if ss_window is None else
            in_range("ss_window", ss_window, 0.0, post_len, low_open=True, unit="s"))
     with np.errstate(over="raise"):  # flows too large: one clear line
         try:
             QS, qs_name = _source_flow(qs, Q1, Q2, t, step_time)
+        except FloatingPointError:
+            raise ParameterError(_OVERFLOW) from None
+    return _metrics_of(t, Q1, Q2, QS, s1, s2, step_time, t_cum, band, win, qs_name,
+                       require_steady)
+
+
+_OVERFLOW = ("the flows are too large: their sums and integrals overflow float64 (check "
+             "the values and their unit)")
+
+
+def _metrics_of(t, Q1, Q2, QS, s1, s2, step_time: float, t_cum: float, band: float,
+                win: float, qs_name: str, require_steady: bool) -> list[StepMetrics]:
+    """Stage 3 of :func:`step_metrics_batch` on checked input (and of
+    :func:`metrics_rows`): the metric arrays, their finiteness, the steadiness
+    requirement and the records."""
+    m = Q1.shape[0]
+    post_len = float(t[-1]) - step_time
+    with np.errstate(over="raise"):
+        try:
             a = _metric_arrays(t, Q1, Q2, QS, s1, s2, step_time, t_cum, band, win, qs_name)
         except FloatingPointError:
-            raise ParameterError("the flows are too large: their sums and integrals "
-                                 "overflow float64 (check the values and their unit)") from None
-    finite_rows = np.all([np.isfinite(a[k]) for k in METRIC_KEYS if k != "t_cum"], axis=0)
+            raise ParameterError(_OVERFLOW) from None
+    finite_rows = np.isfinite(np.array([a[k] for k in _FINITE_KEYS])).all(axis=0)
     if not finite_rows.all():  # defensive: never NaN silently
         r = int(np.flatnonzero(~finite_rows)[0])
         which = f" (record {r})" if m > 1 else ""
@@ -405,6 +422,23 @@ def step_metrics_batch(t, q_l1, q_l2, step_time: float, t_cum: float = 0.2, qs=N
         raise ParameterError(_not_steady(a, r, m, band, win, post_len))
     return _records(a, m, t_cum=float(t_cum), step_time=float(step_time), band=float(band),
                     ss_window=float(win), record_end=float(post_len))
+
+
+_FINITE_KEYS = tuple(k for k in METRIC_KEYS if k != "t_cum")
+
+
+def metrics_rows(t: np.ndarray, Q1: np.ndarray, Q2: np.ndarray, QS: np.ndarray,
+                 s1: np.ndarray, s2: np.ndarray, step_time: float, t_cum: float = 0.2,
+                 band: float = 0.005) -> list[StepMetrics]:
+    """:func:`step_metrics_batch` (default window, ``require_steady=False``) of records
+    that the caller has already checked, as the simulations' post-processing has: ``t``
+    (n,) strictly increasing with ``t[0] <= step_time <= t[-1] - t_cum``; ``Q1``,
+    ``Q2``, ``QS`` (m, n) finite, C-contiguous, ``QS > 0`` from the step on; ``s1``,
+    ``s2`` (m,) the desired shares (Eq. 6).  The same arithmetic
+    (:func:`_metrics_of`), without the checks that cost more than the formulas."""
+    post_len = float(t[-1]) - step_time
+    win = min(SS_WINDOW_FRACTION * post_len, SS_WINDOW_MAX)
+    return _metrics_of(t, Q1, Q2, QS, s1, s2, step_time, t_cum, band, win, "qs", False)
 
 
 def step_metrics(t, q_l1, q_l2, step_time: float, t_cum: float = 0.2, qs=None,
@@ -533,5 +567,5 @@ def pressure_loss(Ps, PL1, PL2):
     return float(out) if out.ndim == 0 else out
 
 
-__all__ = ["METRIC_KEYS", "StepMetrics", "integrate", "pressure_loss", "step_metrics",
-           "step_metrics_batch"]
+__all__ = ["METRIC_KEYS", "StepMetrics", "integrate", "metrics_rows", "pressure_loss",
+           "step_metrics", "step_metrics_batch"]

@@ -15,6 +15,7 @@ cylinder never settles).
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import fields
 
@@ -31,6 +32,8 @@ OSCILLATION_FLOOR = 1e-3
 #: states averaged into ``initial``/``final`` (besides the load flows and ``Qs``)
 _SETTLED_STATES = {"PL1": m.S_PL1, "PL2": m.S_PL2, "Ps": m.S_PS, "Pa1": m.S_PA1,
                    "Pa2": m.S_PA2, "x": m.S_X}
+#: the state columns the summary core averages (``_summary_core.STATE_COLUMNS``)
+_STATE_COLUMNS = list(_SETTLED_STATES.values())
 
 
 def series(prep: Prepared, Y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -96,22 +99,64 @@ def settled_windows(t: np.ndarray, step_time: float) -> tuple[slice, slice]:
     return pre, slice(int(np.searchsorted(t, end, side="left")), t.size)
 
 
-def _settled_rows(Y: np.ndarray, OUT: np.ndarray, UU: np.ndarray, sel: slice
-                  ) -> list[dict]:
-    """Mean of the main quantities of every run over the samples ``sel`` (a settled
-    window), with the flow ratio and the pressure loss."""
-    from flowdivider.analysis.metrics import pressure_loss
+class _Rows:
+    """The compiled summary numbers of runs on one grid (:func:`_summary_rows`): the
+    :mod:`~flowdivider.simulation._summary_core` result ``res`` (m, N_COLUMNS), the load
+    flows and source flow as C rows ``Q1``, ``Q2``, ``QS`` (m, n), the desired shares
+    ``s1``, ``s2`` (m,) and the windows."""
 
-    q = OUT[:, sel].mean(axis=1)
-    cols = {"QL1": q[:, m.O_QL1], "QL2": q[:, m.O_QL2]}
-    states = Y[:, sel].mean(axis=1)
-    cols.update({k: states[:, i] for k, i in _SETTLED_STATES.items()})
-    cols["Qs"] = UU[:, sel, m.U_QS].mean(axis=1)
-    with np.errstate(divide="ignore"):
-        cols["flow_ratio"] = np.where(cols["QL2"] != 0, cols["QL1"] / cols["QL2"], np.inf)
-    cols["pressure_loss"] = np.atleast_1d(pressure_loss(cols["Ps"], cols["PL1"], cols["PL2"]))
-    lists = {k: v.tolist() for k, v in cols.items()}
-    return [{k: v[r] for k, v in lists.items()} for r in range(Y.shape[0])]
+    __slots__ = ("Q1", "Q2", "QS", "res", "s1", "s2", "fw", "t_after")
+
+    def __init__(self, preps: Sequence[Prepared], Y: np.ndarray, OUT: np.ndarray,
+                 UU: np.ndarray, states: bool = True) -> None:
+        from flowdivider.analysis.metrics import _plain
+        from flowdivider.simulation._summary_core import N_COLUMNS, summary_core
+        from flowdivider.simulation.steadiness import final_window
+        from flowdivider.steady import desired_shares
+
+        p0 = preps[0]
+        t, ts = p0.t_out, p0.step_time
+        keys = {(p.phi_frac_desired, p.cda_ratio) for p in preps}
+        share = {k: desired_shares(*k) for k in keys}
+        shares = np.array([share[(p.phi_frac_desired, p.cda_ratio)] for p in preps])
+        self.s1, self.s2 = shares[:, 0].copy(), shares[:, 1].copy()
+        pre, end = settled_windows(t, ts)
+        self.fw = final_window(t, ts)
+        self.t_after = ts + 0.5 * (t[-1] - ts)
+        tail0, k_step = np.searchsorted(t, (self.t_after, ts), side="left")
+        windows = np.array([pre.start, pre.stop, end.start, self.fw.start, tail0, k_step],
+                           dtype=np.int64)
+        self.Q1 = np.ascontiguousarray(OUT[:, :, m.O_QL1])
+        self.Q2 = np.ascontiguousarray(OUT[:, :, m.O_QL2])
+        self.QS = np.ascontiguousarray(UU[:, :, m.U_QS])
+        # the states averaged (a new C array, fancy indexing); none for a verdict
+        S = Y[:, :, _STATE_COLUMNS] if states else np.empty((len(preps), 0, 6))
+        V = np.ascontiguousarray(Y[:, :, m.S_V])
+        self.res = np.empty((len(preps), N_COLUMNS))
+        summary_core(_plain(t), self.Q1, self.Q2, self.QS, S, V, self.s1, self.s2, windows,
+                     float(t[-1] - ts), self.res)
+
+    @property
+    def all_finite(self) -> bool:
+        from flowdivider.simulation._summary_core import C_FINITE
+
+        return bool(self.res[:, C_FINITE].all())
+
+
+def _settled_rows(rows: _Rows, which: str) -> list[dict]:
+    """Mean of the main quantities of every run over a settled window (``which``:
+    ``"pre"`` or ``"end"``), with the flow ratio and the pressure loss
+    (``Ps - max(PL1, PL2)``, :func:`~flowdivider.analysis.metrics.pressure_loss`)."""
+    from flowdivider.simulation._summary_core import MEANS
+
+    c0 = 0 if which == "pre" else len(MEANS)
+    out = []
+    for vals in rows.res[:, c0:c0 + len(MEANS)].tolist():
+        d = dict(zip(MEANS, vals, strict=True))
+        d["flow_ratio"] = d["QL1"] / d["QL2"] if d["QL2"] != 0 else math.inf
+        d["pressure_loss"] = d["Ps"] - max(d["PL1"], d["PL2"])
+        out.append(d)
+    return out
 
 
 def oscillation(t: np.ndarray, e: np.ndarray, t_after: float, floor: float) -> dict:
@@ -137,18 +182,33 @@ def oscillation(t: np.ndarray, e: np.ndarray, t_after: float, floor: float) -> d
     return {f.name: getattr(r, f.name) for f in fields(r)}
 
 
-def _metric_rows(preps: Sequence[Prepared], OUT: np.ndarray, UU: np.ndarray,
-                 final: list[dict]) -> list[dict]:
-    """The paper's metrics (Eqs. 7-14) of every run, with ``steady`` and the pressure loss."""
-    from flowdivider.analysis.metrics import step_metrics_batch
+def _oscillation_row(rows: _Rows, r: int, t: np.ndarray, after: np.ndarray,
+                     floor: float) -> dict:
+    """:func:`oscillation` of run ``r``, its two shortcuts read off the compiled rows
+    (the detector runs only when neither decides)."""
+    from flowdivider.simulation._summary_core import C_MONO, C_PTP
+
+    ptp, mono = rows.res[r, C_PTP], rows.res[r, C_MONO]
+    if ptp <= floor:
+        return {"oscillating": False, "amplitude": 0.5 * float(ptp), "floor": floor,
+                "reason": "settled: the whole tail is inside the floor"}
+    if mono:
+        return {"oscillating": False, "amplitude": 0.0, "floor": floor,
+                "reason": "no oscillation: the tail is monotone (a trend or a recovery)"}
+    e = rows.Q1[r, after] - rows.Q2[r, after]
+    return oscillation(t[after], e, rows.t_after, floor)
+
+
+def _metric_rows(preps: Sequence[Prepared], rows: _Rows, final: list[dict]) -> list[dict]:
+    """The paper's metrics (Eqs. 7-14) of every run, with ``steady`` and the pressure loss
+    (:func:`~flowdivider.analysis.metrics.metrics_rows`: the records are known good)."""
+    from flowdivider.analysis.metrics import _plain, metrics_rows
 
     p0 = preps[0]
-    rows = step_metrics_batch(p0.t_out, OUT[:, :, m.O_QL1], OUT[:, :, m.O_QL2], p0.step_time,
-                              qs=UU[:, :, m.U_QS],
-                              phi_frac=[p.phi_frac_desired for p in preps],
-                              cda_ratio=[p.cda_ratio for p in preps], require_steady=False)
+    t = _plain(p0.t_out)
     out = []
-    for sm, fin in zip(rows, final, strict=True):
+    for sm, fin in zip(metrics_rows(t, rows.Q1, rows.Q2, rows.QS, rows.s1, rows.s2,
+                                    p0.step_time), final, strict=True):
         d = sm.to_dict()
         d["steady"] = bool(sm.steady)
         d["pressure_loss"] = fin["pressure_loss"]
@@ -156,22 +216,42 @@ def _metric_rows(preps: Sequence[Prepared], OUT: np.ndarray, UU: np.ndarray,
     return out
 
 
-def steadiness_rows(preps: Sequence[Prepared], Y: np.ndarray, OUT: np.ndarray,
-                    UU: np.ndarray) -> list:
-    """The steady check (:func:`~flowdivider.simulation.steadiness.check_steadiness_rows`:
-    spool at rest, no drift of the Eq. 8 error) of runs on one grid; only the load flows
-    of ``OUT`` are read."""
-    from flowdivider.simulation.steadiness import check_steadiness_rows, eq8_error, final_window
-    from flowdivider.steady import desired_shares
+def _check_rows(preps: Sequence[Prepared], rows: _Rows, OUT: np.ndarray, UU: np.ndarray,
+                with_metrics: bool) -> None:
+    """Refuse runs whose summary cannot be formed: a non-finite sample, a source flow
+    not positive after the step, a record too short for the metrics' ``t_cum``.  With
+    metrics, :func:`~flowdivider.analysis.metrics.step_metrics_batch` (which checks
+    everything) gives its message."""
+    from flowdivider.analysis.metrics import step_metrics_batch
+    from flowdivider.errors import ParameterError
+    from flowdivider.simulation._summary_core import C_FINITE, C_QSMIN
 
     p0 = preps[0]
-    keys = {(p.phi_frac_desired, p.cda_ratio) for p in preps}
-    share = {k: desired_shares(*k) for k in keys}
-    shares = np.array([share[(p.phi_frac_desired, p.cda_ratio)] for p in preps])
-    sel = final_window(p0.t_out, p0.step_time)  # the check reads the error there only
-    E8 = eq8_error(OUT[:, sel, m.O_QL1], OUT[:, sel, m.O_QL2], UU[:, sel, m.U_QS],
-                   shares[:, :1], shares[:, 1:])
-    return check_steadiness_rows(p0.t_out, E8, p0.step_time, Y[:, :, m.S_V])
+    t, ts = p0.t_out, p0.step_time
+    good = rows.res[:, C_FINITE].all()
+    if with_metrics:
+        good = good and rows.res[:, C_QSMIN].min() > 0 and t.size >= 3 \
+            and t[0] <= ts <= t[-1] - 0.2
+    if good:
+        return
+    if with_metrics:
+        step_metrics_batch(t, OUT[:, :, m.O_QL1], OUT[:, :, m.O_QL2], ts,
+                           qs=UU[:, :, m.U_QS], phi_frac=[p.phi_frac_desired for p in preps],
+                           cda_ratio=[p.cda_ratio for p in preps], require_steady=False)
+    r = int(np.flatnonzero(rows.res[:, C_FINITE] == 0)[0])
+    which = f" of run {r}" if len(preps) > 1 else ""
+    raise ParameterError(f"the outputs{which} are not finite: no summary can be formed")
+
+
+def _steadiness(preps: Sequence[Prepared], rows: _Rows) -> list:
+    """The steady check (:func:`~flowdivider.simulation.steadiness.verdict_rows`: spool
+    at rest, no drift of the Eq. 8 error) of runs on one grid, from the compiled rows."""
+    from flowdivider.simulation._summary_core import C_DRIFT, C_SE, C_VMAX
+    from flowdivider.simulation.steadiness import verdict_rows
+
+    t, ts = preps[0].t_out, preps[0].step_time
+    return verdict_rows(rows.res[:, C_DRIFT], rows.res[:, C_SE], rows.res[:, C_VMAX],
+                        (float(t[rows.fw.start]), float(t[-1])), float(t[-1] - ts))
 
 
 def verdicts(preps: Sequence[Prepared], Y: np.ndarray, OUT: np.ndarray, UU: np.ndarray
@@ -179,30 +259,32 @@ def verdicts(preps: Sequence[Prepared], Y: np.ndarray, OUT: np.ndarray, UU: np.n
     """``(steady, stable)`` of runs on one grid, cheaply (no metrics): the steady check
     and, only for runs that are not steady, the oscillation check of :func:`summaries`.
     The continuation of records (:func:`~flowdivider.simulation.run.until_steady`)
-    decides on these."""
-    rows = steadiness_rows(preps, Y, OUT, UU)
+    decides on these; a run with a non-finite sample is neither (it is not continued,
+    and its summary says why)."""
+    from flowdivider.simulation._summary_core import C_FINITE
+
+    rows = _Rows(preps, Y, OUT, UU, states=False)  # Y may hold its leading columns only
     t, ts = preps[0].t_out, preps[0].step_time
     after = t > ts
-    t_after = ts + 0.5 * (t[-1] - ts)
     out = []
-    for r, (st, p) in enumerate(zip(rows, preps, strict=True)):
-        if st.steady:
+    for r, (st, p) in enumerate(zip(_steadiness(preps, rows), preps, strict=True)):
+        if not rows.res[r, C_FINITE]:
+            out.append((False, False))
+        elif st.steady:
             out.append((True, True))
-            continue
-        e = OUT[r, after, m.O_QL1] - OUT[r, after, m.O_QL2]
-        osc = oscillation(t[after], e, t_after, OSCILLATION_FLOOR * p.qs)
-        out.append((False, not osc["oscillating"]))
+        else:
+            osc = _oscillation_row(rows, r, t, after, OSCILLATION_FLOOR * p.qs)
+            out.append((False, not osc["oscillating"]))
     return out
 
 
-def _steadiness_rows(preps: Sequence[Prepared], Y: np.ndarray, OUT: np.ndarray,
-                     UU: np.ndarray, metrics: list[dict]) -> list[dict]:
-    """:func:`steadiness_rows` as dicts; with metrics, ``metrics["steady"]`` becomes the
+def _steadiness_rows(preps: Sequence[Prepared], rows: _Rows, metrics: list[dict]
+                     ) -> list[dict]:
+    """:func:`_steadiness` as dicts; with metrics, ``metrics["steady"]`` becomes the
     check and the metrics' own settling-band test together (a record is steady only if
     both say so)."""
-    rows = steadiness_rows(preps, Y, OUT, UU)
     out = []
-    for st, mt in zip(rows, metrics, strict=True):
+    for st, mt in zip(_steadiness(preps, rows), metrics, strict=True):
         d = st.to_dict()
         if mt and not mt["steady"]:  # the settling-band test of the metrics failed
             d["steady"] = False
@@ -249,17 +331,16 @@ def summaries(preps: Sequence[Prepared], Y: np.ndarray, OUT: np.ndarray, UU: np.
     if any(p.step_time != ts or (p.t_out is not t and not np.array_equal(p.t_out, t))
            for p in preps[1:]):
         raise ValueError("summaries: the runs must share their output grid and step time")
-    pre, tail = settled_windows(t, ts)
-    initial, final = _settled_rows(Y, OUT, UU, pre), _settled_rows(Y, OUT, UU, tail)
-    metrics = _metric_rows(preps, OUT, UU, final) if with_metrics else [{} for _ in preps]
-    steadiness = _steadiness_rows(preps, Y, OUT, UU, metrics)
+    rows = _Rows(preps, Y, OUT, UU)
+    _check_rows(preps, rows, OUT, UU, with_metrics)
+    initial, final = _settled_rows(rows, "pre"), _settled_rows(rows, "end")
+    metrics = _metric_rows(preps, rows, final) if with_metrics else [{} for _ in preps]
+    steadiness = _steadiness_rows(preps, rows, metrics)
     after = t > ts
-    t_after = ts + 0.5 * (t[-1] - ts)
-    E = OUT[:, after, m.O_QL1] - OUT[:, after, m.O_QL2]
     _add_sync(preps, t, Y, metrics, final, with_metrics)
     out = []
     for r, p in enumerate(preps):
-        osc = oscillation(t[after], E[r], t_after, OSCILLATION_FLOOR * p.qs)
+        osc = _oscillation_row(rows, r, t, after, OSCILLATION_FLOOR * p.qs)
         out.append({"scenario": p.scenario.name, "backend": backend, "metrics": metrics[r],
                     "initial": initial[r], "final": final[r],
                     "stable": not osc["oscillating"], "oscillation": osc,

@@ -154,13 +154,12 @@ def projected_drift(t: np.ndarray, E: np.ndarray, horizon: float
     drift, stderr : (m,) arrays
         ``|s| horizon`` and ``SE(s) horizon`` [unit of E].
     """
-    xc = t - t.mean()
-    sxx = float(xc @ xc)
-    Ec = E - E.mean(axis=1, keepdims=True)
-    slope = (Ec @ xc) / sxx
-    resid = Ec - slope[:, None] * xc[None, :]
-    se = np.sqrt(np.maximum((resid * resid).sum(axis=1), 0.0) / max(t.size - 2, 1) / sxx)
-    return np.abs(slope) * horizon, se * horizon
+    from flowdivider.simulation._summary_core import drift_rows
+
+    E = np.atleast_2d(np.asarray(E, dtype=float))
+    out = np.empty((E.shape[0], 2))
+    drift_rows(np.array(t, dtype=float), np.array(E, dtype=float), float(horizon), out)
+    return out[:, 0], out[:, 1]
 
 
 def check_steadiness_rows(t, E8, step_time: float, V=None, *, v_rest: float = V_REST,
@@ -192,22 +191,32 @@ def check_steadiness_rows(t, E8, step_time: float, V=None, *, v_rest: float = V_
                              f"its final window's {sel.stop - sel.start} are accepted")
     drift, se = projected_drift(t[sel], E8w, horizon)
     vmax = None if V is None else np.abs(np.atleast_2d(V)[:, sel]).max(axis=1)
-    window = (float(t[sel][0]), float(t[-1]))
+    return verdict_rows(drift, se, vmax, (float(t[sel][0]), float(t[-1])), horizon,
+                        v_rest=v_rest, drift_tol=drift_tol)
+
+
+def verdict_rows(drift, se, vmax, window: tuple[float, float], horizon: float, *,
+                 v_rest: float = V_REST, drift_tol: float = DRIFT_TOL) -> list[Steadiness]:
+    """The steady verdicts (the criterion of the module docstring) of records whose
+    final-window numbers are known: the projected drift ``drift`` and its standard
+    error ``se`` (m,) [points], the largest spool speed ``vmax`` (m,) [m/s] or None,
+    over ``window`` [s]; ``horizon`` the post-disturbance record length [s]."""
+    drift, se = np.asarray(drift, dtype=float).tolist(), np.asarray(se, dtype=float).tolist()
+    vm = None if vmax is None else np.asarray(vmax, dtype=float).tolist()
     out = []
-    for r in range(E8.shape[0]):
-        drifting = bool(drift[r] > drift_tol and drift[r] > SIGNIFICANCE * se[r])
+    for r, (dr, sr) in enumerate(zip(drift, se, strict=True)):
+        drifting = dr > drift_tol and dr > SIGNIFICANCE * sr
         why = []
-        at_rest = None if vmax is None else bool(vmax[r] <= v_rest)
+        at_rest = None if vm is None else bool(vm[r] <= v_rest)
         if at_rest is False:
-            why.append(f"the spool still moves (max |v| = {vmax[r]:.2g} m/s over the final "
+            why.append(f"the spool still moves (max |v| = {vm[r]:.2g} m/s over the final "
                        f"window [{window[0]:g}, {window[1]:g}] s, above {v_rest:g} m/s)")
         if drifting:
-            why.append(f"%E_ss drifts ({drift[r]:.3g} points projected over the "
+            why.append(f"%E_ss drifts ({dr:.3g} points projected over the "
                        f"{horizon:g} s after the step, above {drift_tol:g})")
         out.append(Steadiness(
-            steady=not why, at_rest=at_rest,
-            v_max=None if vmax is None else float(vmax[r]), ess_drift=float(drift[r]),
-            ess_drift_stderr=float(se[r]), window=window, horizon=horizon,
+            steady=not why, at_rest=at_rest, v_max=None if vm is None else vm[r],
+            ess_drift=dr, ess_drift_stderr=sr, window=window, horizon=horizon,
             reason="; ".join(why)))
     return out
 
@@ -240,4 +249,4 @@ def check_steadiness(t, e8, step_time: float, v=None, *, v_rest: float = V_REST,
 
 __all__ = ["DRIFT_TOL", "SIGNIFICANCE", "Steadiness", "V_REST", "WINDOW_FRACTION",
            "check_steadiness", "check_steadiness_rows", "eq8_error", "final_window",
-           "projected_drift"]
+           "projected_drift", "verdict_rows"]
