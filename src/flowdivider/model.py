@@ -341,6 +341,21 @@ def set_cylinders(p: np.ndarray, A_c: tuple[float, float], mass: tuple[float, fl
 
 
 @register_jitable
+def load_flows_at(y, p, u):
+    """The load flows ``(Q_L1, Q_L2)`` [m^3/s] at the state ``y``, parameters ``p`` and
+    inputs ``u``: each load orifice ``A_L`` to its back-pressure ``P_c`` (paper Eq. 2,
+    regularised, :func:`~flowdivider.physics.orifice_flow`) plus the flow a cylinder's
+    piston sweeps, ``A_c dy/dt`` (``A_c = 0`` without a cylinder).  Part of
+    :func:`model_eval`; also what a run's summary reads along its record."""
+    rho = p[P_RHO]
+    cd = p[P_CD]
+    pcr = p[P_PCR]
+    QL1 = orifice_flow(cd * u[U_AL1], y[S_PL1] - y[S_PC1], rho, pcr) + p[P_AC1] * y[S_YD1]
+    QL2 = orifice_flow(cd * u[U_AL2], y[S_PL2] - y[S_PC2], rho, pcr) + p[P_AC2] * y[S_YD2]
+    return QL1, QL2
+
+
+@register_jitable
 def model_eval(y, p, u, dy, out):
     """Evaluate the model: fill ``dy`` (d state/dt) and ``out`` (algebraic outputs).
 
@@ -380,8 +395,7 @@ def model_eval(y, p, u, dy, out):
     # cylinder's piston sweeps, A_c dy/dt (set_cylinders; A_c = 0 without a cylinder)
     Ac1 = p[P_AC1]
     Ac2 = p[P_AC2]
-    QL1 = orifice_flow(cd * u[U_AL1], PL1 - Pc1, rho, pcr) + Ac1 * y[S_YD1]
-    QL2 = orifice_flow(cd * u[U_AL2], PL2 - Pc2, rho, pcr) + Ac2 * y[S_YD2]
+    QL1, QL2 = load_flows_at(y, p, u)
 
     # ---- hydraulic bridges (laminar grooves; tap at f = phi/phi0), paper Eqs. 3-4
     # bridge 2's tap f2 is f moved by its sensing channel's angular offset (df2 =

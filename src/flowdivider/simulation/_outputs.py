@@ -15,7 +15,7 @@ from flowdivider.scenarios.signals import interp_inputs
 from flowdivider.simulation._jit import source_key, stamp, tag, tagged, valve_sources
 from flowdivider.steady import N_Z, N_ZP, _ideal_guess_core
 
-__all__ = ["guesses_nb", "inputs_at", "outputs_series_nb"]
+__all__ = ["guesses_nb", "inputs_at", "load_flows_nb", "outputs_series_nb"]
 
 _NS, _NO = m.N_STATES, m.N_OUTPUTS
 
@@ -62,6 +62,17 @@ def _build(key: float):
         for i in range(Y.shape[0]):
             m.model_eval(Y[i], p, U[i], dy, out[i])
 
+    @tagged(suffix, njit(cache=True, nogil=True, _nrt=False))
+    def load_flows_series(Y, P, UU, OUT):  # pragma: no cover - compiled
+        """``OUT[r, i, O_QL1/O_QL2]``: the load flows of run ``r`` at sample ``i``
+        (``model.load_flows_at``, the model's own load law); nothing else is written."""
+        stamp(key)
+        for r in range(Y.shape[0]):
+            for i in range(Y.shape[1]):
+                q1, q2 = m.load_flows_at(Y[r, i], P[r], UU[r, i])
+                OUT[r, i, m.O_QL1] = q1
+                OUT[r, i, m.O_QL2] = q2
+
     @tagged(suffix, njit(cache=True, nogil=True))
     def guesses(P, U0):  # pragma: no cover - compiled
         """Initial-state guesses for many designs (``steady._ideal_guess`` compiled)."""
@@ -80,13 +91,16 @@ def _build(key: float):
             Y[i, m.S_PC2] = U0[i, m.U_PC2]
         return Y
 
-    return inputs_series, outputs_series, guesses
+    return inputs_series, outputs_series, load_flows_series, guesses
 
 
 #: ``outputs_series_nb(Y, p, U)``: the model's algebraic outputs (N, N_OUTPUTS) along a
 #: history; ``guesses_nb(P, U0)``: ideal-model initial states (m, N_STATES);
-#: ``inputs_series_nb(t, T, U, start, out)``: the kernel of :func:`inputs_at`
-inputs_series_nb, _outputs_series, guesses_nb = _build(source_key(valve_sources()))
+#: ``inputs_series_nb(t, T, U, start, out)``: the kernel of :func:`inputs_at`;
+#: ``load_flows_nb(Y, P, UU, OUT)``: the load-flow columns of ``OUT`` (m, n, k) for the
+#: runs ``Y`` (m, n, N_STATES, read-only), ``P`` (m, N_PARAMS), ``UU`` (m, n, N_INPUTS)
+inputs_series_nb, _outputs_series, load_flows_nb, guesses_nb = _build(
+    source_key(valve_sources()))
 
 
 def outputs_series_nb(Y: np.ndarray, p: np.ndarray, U: np.ndarray) -> np.ndarray:

@@ -210,10 +210,12 @@ def expect_integration() -> None:
 
 def _warm_postprocessing() -> None:
     """Compile (or load) what a run needs after the integrator, with the argument types
-    of every run: the output and input series (:mod:`flowdivider.simulation._outputs`)
-    and the metric core (:mod:`flowdivider.analysis._metrics_core`)."""
+    of every run: the output and input series (:mod:`flowdivider.simulation._outputs`),
+    the metric core (:mod:`flowdivider.analysis._metrics_core`) and the summary core
+    (:mod:`flowdivider.simulation._summary_core`)."""
     from flowdivider.analysis._metrics_core import N_COLUMNS, metric_core
     from flowdivider.scenarios.signals import Constant, segments
+    from flowdivider.simulation import _summary_core as sc
     from flowdivider.simulation._outputs import inputs_at, outputs_series_nb
 
     sig = [Constant(0.0)] * N_INPUTS
@@ -221,6 +223,10 @@ def _warm_postprocessing() -> None:
     outputs_series_nb(np.zeros((2, N_STATES)), np.ones(N_PARAMS), U)
     t, q, share = np.linspace(0.0, 1.0, 5), np.ones((1, 5)), np.full(1, 0.5)
     metric_core(t, q, q, q, share, share, 0.25, 0.5, 0.005, 0.25, np.empty((1, N_COLUMNS)))
+    windows = np.array([0, 2, 3, 2, 3, 2], dtype=np.int64)
+    for S in (np.zeros((1, 5, 6)), np.zeros((1, 0, 6))):  # a summary, a verdict
+        sc.summary_core(t, q, q, q, S, q, share, share, windows, 0.75,
+                        np.empty((1, sc.N_COLUMNS)))
 
 
 def await_parallel_build() -> None:

@@ -23,7 +23,7 @@ import numpy as np
 
 from flowdivider import model as m
 from flowdivider.scenarios.scenario import Prepared
-from flowdivider.simulation.result import SimulationResult
+from flowdivider.simulation.result import LazyOutputs, SimulationResult
 
 #: smallest oscillation of Q_L1 - Q_L2 that counts, as a fraction of Q_s [-]: 0.1 %, a
 #: fifth of the settling band (+-0.5 %) and about a good flow meter's resolution
@@ -61,11 +61,10 @@ def load_flows_rows(preps: Sequence[Prepared], Ys: Sequence[np.ndarray]
     and ``OUT (m, n, k)``, one array each, so that the rows a batch later stacks are
     views of one buffer (:func:`~flowdivider.simulation.run.stack_rows` copies
     nothing).  ``Q_L = Cd A_L f(P_L - P_c) + A_c dy/dt`` (paper Eq. 2 and a cylinder's
-    swept flow: the model's load law, the same ``orifice_flow`` as ``model_eval``),
-    with each run's own parameters.
+    swept flow: :func:`flowdivider.model.load_flows_at`, the model's load law), with
+    each run's own parameters (compiled).
     """
-    from flowdivider.physics import orifice_flow
-    from flowdivider.simulation._outputs import inputs_at
+    from flowdivider.simulation._outputs import inputs_at, load_flows_nb
     from flowdivider.simulation.run import stack_rows
 
     n = Ys[0].shape[0]
@@ -73,16 +72,14 @@ def load_flows_rows(preps: Sequence[Prepared], Ys: Sequence[np.ndarray]
     for j, prep in enumerate(preps):
         UU[j] = inputs_at(prep.segs, prep.signals, prep.t_out)
     Y = stack_rows(Ys)
-    P = np.array([prep.p for prep in preps])
-
-    def col(i: int) -> np.ndarray:  # one parameter per run, against its samples
-        return P[:, i, None]
-
+    if not Y.flags.c_contiguous:
+        Y = np.ascontiguousarray(Y)
+    if Y.flags.writeable:  # one argument type for the compiled loop: read-only C
+        Y = Y.view()
+        Y.flags.writeable = False
+    P = np.array([prep.p for prep in preps], dtype=float)
     OUT = np.zeros((len(preps), n, max(m.O_QL1, m.O_QL2) + 1))
-    for o, a_l, pl, pc, ac, yd in ((m.O_QL1, m.U_AL1, m.S_PL1, m.S_PC1, m.P_AC1, m.S_YD1),
-                                   (m.O_QL2, m.U_AL2, m.S_PL2, m.S_PC2, m.P_AC2, m.S_YD2)):
-        OUT[:, :, o] = orifice_flow(col(m.P_CD) * UU[:, :, a_l], Y[:, :, pl] - Y[:, :, pc],
-                                    col(m.P_RHO), col(m.P_PCR)) + col(ac) * Y[:, :, yd]
+    load_flows_nb(Y, P, UU, OUT)
     return UU, OUT
 
 
@@ -366,7 +363,7 @@ def _add_sync(preps: Sequence[Prepared], t: np.ndarray, Y: np.ndarray, metrics: 
                               sync_error_end=sm.sync_error_end)
 
 
-def to_result(prep: Prepared, Y: np.ndarray, out: np.ndarray, U: np.ndarray,
+def to_result(prep: Prepared, Y: np.ndarray, out: np.ndarray | LazyOutputs, U: np.ndarray,
               summary: dict, effects: m.Effects | None) -> SimulationResult:
     """A :class:`SimulationResult` of one run's series and its :func:`summaries` entry."""
     return SimulationResult(
@@ -379,12 +376,14 @@ def to_result(prep: Prepared, Y: np.ndarray, out: np.ndarray, U: np.ndarray,
 
 def finish(prep: Prepared, Y: np.ndarray, backend: str, stats: dict,
            effects: m.Effects | None, with_metrics: bool = True,
-           U_out: tuple[np.ndarray, np.ndarray] | None = None) -> SimulationResult:
-    """Outputs, settled values, metrics and the oscillation check for a state history:
+           U_loads: tuple[np.ndarray, np.ndarray] | None = None) -> SimulationResult:
+    """Settled values, metrics and the oscillation check for a state history:
     :func:`summaries` with one row.
 
-    ``U_out``: the ``(U, out)`` of :func:`series`, if already computed.
+    The summary reads the inputs and the load flows only (:func:`load_flows`;
+    ``U_loads``: them, if already computed); the result's other outputs are computed
+    when first read (:class:`~flowdivider.simulation.result.LazyOutputs`).
     """
-    U, out = U_out if U_out is not None else series(prep, Y)
-    s = summaries([prep], Y[None], out[None], U[None], backend, [stats], with_metrics)[0]
-    return to_result(prep, Y, out, U, s, effects)
+    U, OUT = U_loads if U_loads is not None else load_flows(prep, Y)
+    s = summaries([prep], Y[None], OUT[None], U[None], backend, [stats], with_metrics)[0]
+    return to_result(prep, Y, LazyOutputs(Y, prep.p, U), U, s, effects)

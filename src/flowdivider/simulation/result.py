@@ -71,6 +71,44 @@ _RUN_STATUS_MESSAGES = {
 }
 
 
+class LazyOutputs:
+    """The algebraic outputs of a state history, computed when first read: the model at
+    every sample (:func:`flowdivider.simulation._outputs.outputs_series_nb`, ~0.1 ms for
+    a standard test, as long as the run's summary).  ``simulate`` reads only the load
+    flows for its summary, so it hands :class:`SimulationResult` one of these for
+    ``out``.  Plain arrays, so it pickles."""
+
+    __slots__ = ("Y", "p", "U")
+
+    def __init__(self, Y: np.ndarray, p: np.ndarray, U: np.ndarray) -> None:
+        self.Y, self.p, self.U = Y, p, U
+
+    def __call__(self) -> np.ndarray:
+        from flowdivider.simulation._outputs import outputs_series_nb
+
+        return outputs_series_nb(self.Y, self.p, self.U)
+
+
+class _OutputsField:
+    """The ``out`` field of :class:`SimulationResult` (a dataclass descriptor field): an
+    array, or a :class:`LazyOutputs` that makes the array on first access (then kept)."""
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.key = "_" + name
+
+    def __get__(self, obj: object, objtype: type | None = None) -> np.ndarray:
+        if obj is None:  # no default: ``out`` stays a required field
+            raise AttributeError("out")
+        v = obj.__dict__[self.key]
+        if isinstance(v, LazyOutputs):
+            v = v()
+            obj.__dict__[self.key] = v
+        return v
+
+    def __set__(self, obj: object, value: np.ndarray | LazyOutputs) -> None:
+        obj.__dict__[self.key] = value
+
+
 @dataclass(frozen=True)
 class SimulationResult:
     """States ``Y`` (n, 16), algebraic outputs ``out`` (n, 22) and inputs ``U`` (n, 8) at ``t``.
@@ -111,7 +149,7 @@ class SimulationResult:
 
     t: np.ndarray
     Y: np.ndarray
-    out: np.ndarray
+    out: np.ndarray = _OutputsField()  # type: ignore[assignment]  # or a LazyOutputs
     U: np.ndarray
     design: ValveDesign
     scenario: Any

@@ -308,19 +308,19 @@ def simulate(design: ValveDesign | None = None, scenario: Scenario | None = None
     prep = scenario.prepare(design, effects)
     y0 = initial_state(prep, compiled=backend == "fast")
     Y, stats = integrate(prep, y0, backend, rtol, atol)
-    from flowdivider.simulation.postprocess import series, verdicts
+    from flowdivider.simulation.postprocess import load_flows, verdicts
 
-    # until_steady for one run: each record's series judged, the last one's kept for
-    # finish (most runs are steady on their first record: one series in all)
+    # until_steady for one run: each record judged on its load flows, the last record's
+    # kept for finish (the other outputs are made only if the result's ``out`` is read)
     while True:
-        U, out = series(prep, Y)
+        U, OUT = load_flows(prep, Y)
         if not needs_longer_record(prep, False, True):
             break
-        steady, stable = verdicts([prep], Y[None], out[None], U[None])[0]
+        steady, stable = verdicts([prep], Y[None], OUT[None], U[None])[0]
         if not needs_longer_record(prep, steady, stable):
             break
         got = continue_runs([prep], [Y], backend, rtol, atol)[0]
         if isinstance(got, str):
             raise SolverError(got)
         prep, Y, stats = got[0], got[1], add_stats(stats, got[2])
-    return finish(prep, Y, backend, stats, effects, metrics, U_out=(U, out))
+    return finish(prep, Y, backend, stats, effects, metrics, U_loads=(U, OUT))
