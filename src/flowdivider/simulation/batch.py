@@ -303,8 +303,9 @@ def _fast_launch(acc: _Collector, preps: dict[int, Prepared], executor) -> _Job 
 
     def work():
         # the chunk, then its runs that are not yet steady continued (only those)
+        # prepared scenarios' segments and grid: the integrator need not check them again
         b = run_fast_batch(Y0[run], P[run], [p.segs for p in runs], runs[0].t_out, opt.rtol,
-                           opt.atol, parallel=opt.parallel and len(runs) > 1)
+                           opt.atol, parallel=opt.parallel and len(runs) > 1, check=False)
         good = [j for j in range(len(runs)) if b.status[j] == 0]
         stats = [run_stats(n_steps=int(b.n_steps[j]), n_rejected=int(b.n_rejected[j]),
                            n_jac=int(b.n_jac[j]), n_segments=len(runs[j].segs))

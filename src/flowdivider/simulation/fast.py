@@ -269,7 +269,8 @@ COLD_CACHE_HOOKS.append(_on_cold_cache)
 
 def run_fast(y0: np.ndarray, p: np.ndarray, segs: list[Segment], t_out: np.ndarray,
              rtol: float = 1e-6, atol: np.ndarray | None = None,
-             max_steps: int = 500_000, *, h_max: float | None = None) -> FastRun:
+             max_steps: int = 500_000, *, h_max: float | None = None,
+             check: bool = True) -> FastRun:
     """Simulate the valve model with the compiled Rodas4 integrator.
 
     Parameters
@@ -292,6 +293,9 @@ def run_fast(y0: np.ndarray, p: np.ndarray, segs: list[Segment], t_out: np.ndarr
         Largest step size [s] (default: none).  An L-stable method damps a mode it
         does not resolve even where that mode is physically *unstable*; cap the step
         (below ~1/|lambda| of the mode) to see such a growing oscillation.
+    check : bool
+        False skips the argument checks (:func:`~flowdivider.simulation.rodas4.
+        integrate_batch`) for arguments made by a prepared scenario (``simulate``).
 
     Returns
     -------
@@ -299,18 +303,19 @@ def run_fast(y0: np.ndarray, p: np.ndarray, segs: list[Segment], t_out: np.ndarr
         ``status != Status.OK`` on failure, with ``message`` and ``t_fail``; never
         raises for a numerical failure.
     """
-    p = check_params(p)
+    if check:
+        p = check_params(p)
     if atol is None:
         atol = DEFAULT_ATOL
     await_parallel_build()
     return integrate(MODEL_INTEGRATOR, y0, p, segs, t_out, rtol=rtol, atol=atol,
-                     jscale=STATE_SCALE, max_steps=max_steps, h_max=h_max)
+                     jscale=STATE_SCALE, max_steps=max_steps, h_max=h_max, check=check)
 
 
 def run_fast_batch(Y0: np.ndarray, P: np.ndarray, segs_per_design: Sequence[list[Segment]],
                    t_out: np.ndarray, rtol: float = 1e-6, atol: np.ndarray | None = None,
                    max_steps: int = 500_000, parallel: bool = True, *,
-                   h_max: float | None = None) -> FastBatch:
+                   h_max: float | None = None, check: bool = True) -> FastBatch:
     """Simulate ``m`` designs with the compiled integrator (one run each, as :func:`run_fast`).
 
     Parameters
@@ -321,7 +326,7 @@ def run_fast_batch(Y0: np.ndarray, P: np.ndarray, segs_per_design: Sequence[list
         Tables may differ in length between designs (they are padded); every design
         must span the same time interval.
     t_out : (nt,) output times [s], shared.
-    rtol, atol, max_steps, h_max : as :func:`run_fast`.
+    rtol, atol, max_steps, h_max, check : as :func:`run_fast`.
     parallel : bool
         Spread the designs over the machine's cores (threads; the compiled kernel
         releases the GIL).  Results are identical either way.
@@ -331,13 +336,14 @@ def run_fast_batch(Y0: np.ndarray, P: np.ndarray, segs_per_design: Sequence[list
     FastBatch
         Per-design ``status`` and ``messages``; failures are recorded, never raised.
     """
-    P = check_params(P)
+    if check:
+        P = check_params(P)
     if atol is None:
         atol = DEFAULT_ATOL
     await_parallel_build()
     return integrate_batch(MODEL_INTEGRATOR, Y0, P, segs_per_design, t_out, rtol=rtol,
                            atol=atol, jscale=STATE_SCALE, max_steps=max_steps, h_max=h_max,
-                           parallel=parallel)
+                           parallel=parallel, check=check)
 
 
 def _build_rhs_kernel(key: float):

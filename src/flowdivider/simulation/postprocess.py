@@ -96,7 +96,7 @@ def settled_windows(t: np.ndarray, step_time: float) -> tuple[slice, slice]:
     return pre, slice(int(np.searchsorted(t, end, side="left")), t.size)
 
 
-class _Rows:
+class Rows:
     """The compiled summary numbers of runs on one grid (:func:`_summary_rows`): the
     :mod:`~flowdivider.simulation._summary_core` result ``res`` (m, N_COLUMNS), the load
     flows and source flow as C rows ``Q1``, ``Q2``, ``QS`` (m, n), the desired shares
@@ -140,7 +140,7 @@ class _Rows:
         return bool(self.res[:, C_FINITE].all())
 
 
-def _settled_rows(rows: _Rows, which: str) -> list[dict]:
+def _settled_rows(rows: Rows, which: str) -> list[dict]:
     """Mean of the main quantities of every run over a settled window (``which``:
     ``"pre"`` or ``"end"``), with the flow ratio and the pressure loss
     (``Ps - max(PL1, PL2)``, :func:`~flowdivider.analysis.metrics.pressure_loss`)."""
@@ -179,7 +179,7 @@ def oscillation(t: np.ndarray, e: np.ndarray, t_after: float, floor: float) -> d
     return {f.name: getattr(r, f.name) for f in fields(r)}
 
 
-def _oscillation_row(rows: _Rows, r: int, t: np.ndarray, after: np.ndarray,
+def _oscillation_row(rows: Rows, r: int, t: np.ndarray, after: np.ndarray,
                      floor: float) -> dict:
     """:func:`oscillation` of run ``r``, its two shortcuts read off the compiled rows
     (the detector runs only when neither decides)."""
@@ -196,7 +196,7 @@ def _oscillation_row(rows: _Rows, r: int, t: np.ndarray, after: np.ndarray,
     return oscillation(t[after], e, rows.t_after, floor)
 
 
-def _metric_rows(preps: Sequence[Prepared], rows: _Rows, final: list[dict]) -> list[dict]:
+def _metric_rows(preps: Sequence[Prepared], rows: Rows, final: list[dict]) -> list[dict]:
     """The paper's metrics (Eqs. 7-14) of every run, with ``steady`` and the pressure loss
     (:func:`~flowdivider.analysis.metrics.metrics_rows`: the records are known good)."""
     from flowdivider.analysis.metrics import _plain, metrics_rows
@@ -213,7 +213,7 @@ def _metric_rows(preps: Sequence[Prepared], rows: _Rows, final: list[dict]) -> l
     return out
 
 
-def _check_rows(preps: Sequence[Prepared], rows: _Rows, OUT: np.ndarray, UU: np.ndarray,
+def _check_rows(preps: Sequence[Prepared], rows: Rows, OUT: np.ndarray, UU: np.ndarray,
                 with_metrics: bool) -> None:
     """Refuse runs whose summary cannot be formed: a non-finite sample, a source flow
     not positive after the step, a record too short for the metrics' ``t_cum``.  With
@@ -240,7 +240,7 @@ def _check_rows(preps: Sequence[Prepared], rows: _Rows, OUT: np.ndarray, UU: np.
     raise ParameterError(f"the outputs{which} are not finite: no summary can be formed")
 
 
-def _steadiness(preps: Sequence[Prepared], rows: _Rows) -> list:
+def _steadiness(preps: Sequence[Prepared], rows: Rows) -> list:
     """The steady check (:func:`~flowdivider.simulation.steadiness.verdict_rows`: spool
     at rest, no drift of the Eq. 8 error) of runs on one grid, from the compiled rows."""
     from flowdivider.simulation._summary_core import C_DRIFT, C_SE, C_VMAX
@@ -251,16 +251,17 @@ def _steadiness(preps: Sequence[Prepared], rows: _Rows) -> list:
                         (float(t[rows.fw.start]), float(t[-1])), float(t[-1] - ts))
 
 
-def verdicts(preps: Sequence[Prepared], Y: np.ndarray, OUT: np.ndarray, UU: np.ndarray
-             ) -> list[tuple[bool, bool]]:
+def verdicts(preps: Sequence[Prepared], Y: np.ndarray, OUT: np.ndarray, UU: np.ndarray,
+             rows: Rows | None = None) -> list[tuple[bool, bool]]:
     """``(steady, stable)`` of runs on one grid, cheaply (no metrics): the steady check
     and, only for runs that are not steady, the oscillation check of :func:`summaries`.
     The continuation of records (:func:`~flowdivider.simulation.run.until_steady`)
     decides on these; a run with a non-finite sample is neither (it is not continued,
-    and its summary says why)."""
+    and its summary says why).  ``rows``: the runs' :class:`Rows`, if already made."""
     from flowdivider.simulation._summary_core import C_FINITE
 
-    rows = _Rows(preps, Y, OUT, UU, states=False)  # Y may hold its leading columns only
+    if rows is None:  # Y may hold its leading columns only: no state means
+        rows = Rows(preps, Y, OUT, UU, states=False)
     t, ts = preps[0].t_out, preps[0].step_time
     after = t > ts
     out = []
@@ -275,7 +276,7 @@ def verdicts(preps: Sequence[Prepared], Y: np.ndarray, OUT: np.ndarray, UU: np.n
     return out
 
 
-def _steadiness_rows(preps: Sequence[Prepared], rows: _Rows, metrics: list[dict]
+def _steadiness_rows(preps: Sequence[Prepared], rows: Rows, metrics: list[dict]
                      ) -> list[dict]:
     """:func:`_steadiness` as dicts; with metrics, ``metrics["steady"]`` becomes the
     check and the metrics' own settling-band test together (a record is steady only if
@@ -302,7 +303,8 @@ def _record(prep: Prepared, t: np.ndarray) -> dict:
 
 
 def summaries(preps: Sequence[Prepared], Y: np.ndarray, OUT: np.ndarray, UU: np.ndarray,
-              backend: str, stats: Sequence[dict], with_metrics: bool = True) -> list[dict]:
+              backend: str, stats: Sequence[dict], with_metrics: bool = True,
+              rows: Rows | None = None) -> list[dict]:
     """The summary (``SimulationResult.summary()``) of each of several runs at once.
 
     Parameters
@@ -317,6 +319,8 @@ def summaries(preps: Sequence[Prepared], Y: np.ndarray, OUT: np.ndarray, UU: np.
         Each run's solver statistics (:func:`~flowdivider.simulation.result.run_stats`).
     with_metrics : bool
         Compute the paper's metrics (else ``metrics`` is empty).
+    rows : Rows, optional
+        The runs' compiled numbers (:class:`Rows`, with the states), if already made.
 
     Raises
     ------
@@ -328,7 +332,7 @@ def summaries(preps: Sequence[Prepared], Y: np.ndarray, OUT: np.ndarray, UU: np.
     if any(p.step_time != ts or (p.t_out is not t and not np.array_equal(p.t_out, t))
            for p in preps[1:]):
         raise ValueError("summaries: the runs must share their output grid and step time")
-    rows = _Rows(preps, Y, OUT, UU)
+    rows = Rows(preps, Y, OUT, UU) if rows is None else rows
     _check_rows(preps, rows, OUT, UU, with_metrics)
     initial, final = _settled_rows(rows, "pre"), _settled_rows(rows, "end")
     metrics = _metric_rows(preps, rows, final) if with_metrics else [{} for _ in preps]
@@ -376,14 +380,17 @@ def to_result(prep: Prepared, Y: np.ndarray, out: np.ndarray | LazyOutputs, U: n
 
 def finish(prep: Prepared, Y: np.ndarray, backend: str, stats: dict,
            effects: m.Effects | None, with_metrics: bool = True,
-           U_loads: tuple[np.ndarray, np.ndarray] | None = None) -> SimulationResult:
+           U_loads: tuple[np.ndarray, np.ndarray] | None = None,
+           rows: Rows | None = None) -> SimulationResult:
     """Settled values, metrics and the oscillation check for a state history:
     :func:`summaries` with one row.
 
     The summary reads the inputs and the load flows only (:func:`load_flows`;
-    ``U_loads``: them, if already computed); the result's other outputs are computed
-    when first read (:class:`~flowdivider.simulation.result.LazyOutputs`).
+    ``U_loads``: them, and ``rows`` their :class:`Rows`, if already computed); the
+    result's other outputs are computed when first read
+    (:class:`~flowdivider.simulation.result.LazyOutputs`).
     """
     U, OUT = U_loads if U_loads is not None else load_flows(prep, Y)
-    s = summaries([prep], Y[None], OUT[None], U[None], backend, [stats], with_metrics)[0]
+    s = summaries([prep], Y[None], OUT[None], U[None], backend, [stats], with_metrics,
+                  rows)[0]
     return to_result(prep, Y, LazyOutputs(Y, prep.p, U), U, s, effects)

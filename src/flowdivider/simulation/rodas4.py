@@ -562,20 +562,17 @@ def _message(info: np.ndarray, max_steps: int) -> str:
 
 # ---------------------------------------------------------------- running
 def _run(integ: Integrator, Y0: np.ndarray, P: np.ndarray, segs_list, t_out, rtol, atol,
-         jscale, max_steps, h_max, parallel: bool, workers: int | None):
-    """Validate, pack, run the kernel (serially or on threads); the raw info array."""
+         jscale, max_steps, h_max, parallel: bool, workers: int | None, check: bool = True):
+    """Validate (unless ``check`` is False), pack, run the kernel (serially or on
+    threads); the raw info array."""
     n = integ.n_states
     t_start, t_end = segs_list[0][0].t0, segs_list[0][-1].t1
-    for i, s in enumerate(segs_list):
-        what = f"design {i} segments" if len(segs_list) > 1 else "segments"
-        check_segments(s, integ.n_inputs, what)
-        if s[0].t0 != t_start or s[-1].t1 != t_end:
-            raise ParameterError(f"{what} span [{s[0].t0:g}, {s[-1].t1:g}] s, "
-                                 f"not [{t_start:g}, {t_end:g}] s like design 0")
-    t = check_t_out(t_out, t_start, t_end)
+    if check:
+        _check_problem(integ, Y0, P, segs_list, t_start, t_end)
+        t = check_t_out(t_out, t_start, t_end)
+    else:  # a writable copy: one argument type for the kernel
+        t = np.array(t_out, dtype=float)
     rtol, atol, js, max_steps, h_max = check_options(rtol, atol, jscale, max_steps, h_max, n)
-    if not (np.all(np.isfinite(Y0)) and np.all(np.isfinite(P))):
-        raise ParameterError("initial states and parameters must be finite")
     m = Y0.shape[0]
     packed = pack_segments(segs_list, integ.n_inputs)
     Yout = np.empty((m, t.size, n))
@@ -598,6 +595,21 @@ def _run(integ: Integrator, Y0: np.ndarray, P: np.ndarray, segs_list, t_out, rto
     return Yout, info, max_steps
 
 
+def _check_problem(integ: Integrator, Y0: np.ndarray, P: np.ndarray, segs_list,
+                   t_start: float, t_end: float) -> None:
+    """The checks that keep the kernel (compiled without bounds checks) inside its
+    arrays: contiguous, finite segment tables of the right width over one span, finite
+    initial states and parameters."""
+    for i, s in enumerate(segs_list):
+        what = f"design {i} segments" if len(segs_list) > 1 else "segments"
+        check_segments(s, integ.n_inputs, what)
+        if s[0].t0 != t_start or s[-1].t1 != t_end:
+            raise ParameterError(f"{what} span [{s[0].t0:g}, {s[-1].t1:g}] s, "
+                                 f"not [{t_start:g}, {t_end:g}] s like design 0")
+    if not (np.all(np.isfinite(Y0)) and np.all(np.isfinite(P))):
+        raise ParameterError("initial states and parameters must be finite")
+
+
 def _segment_lists(segs_per_design, Y0: np.ndarray, P: np.ndarray):
     """``(segs_list, m)``: one list per design, or one shared list (then ``m`` from
     the rows of ``Y0`` or ``P``)."""
@@ -618,7 +630,7 @@ def _segment_lists(segs_per_design, Y0: np.ndarray, P: np.ndarray):
 def integrate_batch(integ: Integrator, Y0, P, segs_per_design, t_out, *, rtol: float = 1e-6,
                     atol=None, jscale=None, max_steps: int = 500_000,
                     h_max: float | None = None, parallel: bool = True,
-                    n_workers: int | None = None) -> FastBatch:
+                    n_workers: int | None = None, check: bool = True) -> FastBatch:
     """Integrate ``m`` problems with one compiled integrator.
 
     ``segs_per_design`` is one list of segments per design, or a single list shared by
@@ -626,7 +638,10 @@ def integrate_batch(integ: Integrator, Y0, P, segs_per_design, t_out, *, rtol: f
     jscale_j)`` (default ``jscale = 1e-5``, as in rodas.f); ``h_max`` caps the step
     size [s].  ``parallel`` runs chunks of designs on a pool of
     ``n_workers`` threads (default: the usable cores; the kernel releases the GIL); the
-    results do not depend on it.
+    results do not depend on it.  ``check=False`` skips the checks of the segments, the
+    output times, the initial states and the parameters, for a caller that built them
+    itself (``simulate`` from a prepared scenario): the kernel checks no bounds, so
+    malformed tables would be read out of bounds.
     """
     Y0 = np.asarray(Y0, dtype=float)
     P = np.asarray(P, dtype=float)
@@ -634,7 +649,7 @@ def integrate_batch(integ: Integrator, Y0, P, segs_per_design, t_out, *, rtol: f
     Y0 = as_rows("Y0", Y0, m, integ.n_states)
     P = as_rows("P", P, m, P.shape[-1])
     Yout, info, max_steps = _run(integ, Y0, P, segs_list, t_out, rtol, atol, jscale,
-                                 max_steps, h_max, parallel, n_workers)
+                                 max_steps, h_max, parallel, n_workers, check)
     return FastBatch(
         Y=Yout, status=info[:, I_STATUS].astype(np.int64),
         n_steps=info[:, I_NACC].astype(np.int64),
@@ -646,7 +661,7 @@ def integrate_batch(integ: Integrator, Y0, P, segs_per_design, t_out, *, rtol: f
 
 def integrate(integ: Integrator, y0, p, segs: Sequence[Segment], t_out, *,
               rtol: float = 1e-6, atol=None, jscale=None, max_steps: int = 500_000,
-              h_max: float | None = None) -> FastRun:
+              h_max: float | None = None, check: bool = True) -> FastRun:
     """Integrate one problem with a compiled integrator (options as :func:`integrate_batch`)."""
     y0 = np.asarray(y0, dtype=float)
     if y0.shape != (integ.n_states,):
@@ -658,7 +673,7 @@ def integrate(integ: Integrator, y0, p, segs: Sequence[Segment], t_out, *,
             or not all(isinstance(g, Segment) for g in segs):
         raise ParameterError("segs must be a non-empty list of Segment")
     Yout, info, max_steps = _run(integ, y0[None, :].copy(), p[None, :].copy(), [list(segs)],
-                                 t_out, rtol, atol, jscale, max_steps, h_max, False, 1)
+                                 t_out, rtol, atol, jscale, max_steps, h_max, False, 1, check)
     inf = info[0]
     return FastRun(Y=Yout[0], status=int(inf[I_STATUS]), message=_message(inf, max_steps),
                    n_steps=int(inf[I_NACC]), n_rejected=int(inf[I_NREJ]),

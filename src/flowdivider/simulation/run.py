@@ -121,7 +121,8 @@ def integrate(prep: Prepared, y0: np.ndarray, backend: str, rtol: float = RTOL,
                             wall_time=time.perf_counter() - start)
     from flowdivider.simulation.fast import run_fast
 
-    run = run_fast(y0, prep.p, prep.segs, prep.t_out, rtol, atol)
+    # the segments and grid come from the prepared scenario: no need to check them again
+    run = run_fast(y0, prep.p, prep.segs, prep.t_out, rtol, atol, check=False)
     wall = time.perf_counter() - start
     if run.status != 0:
         raise SolverError(f"the fast solver failed in the {where}: {run.message}")
@@ -210,7 +211,7 @@ def continue_runs(preps: Sequence[Prepared], Ys: Sequence[np.ndarray], backend: 
     atol = ATOL if atol is None else np.asarray(atol, dtype=float)
     b = run_fast_batch(np.array([Y[-1] for Y in Ys]), np.array([p.p for p in preps]),
                        [pc.segs for _, pc in parts], parts[0][1].t_out, rtol, atol,
-                       parallel=parallel)
+                       parallel=parallel, check=False)
     return [(whole, np.concatenate([Y, b.Y[j][1:]]),
              run_stats(n_steps=int(b.n_steps[j]), n_rejected=int(b.n_rejected[j]),
                        n_jac=int(b.n_jac[j]), n_segments=len(piece.segs)))
@@ -308,19 +309,21 @@ def simulate(design: ValveDesign | None = None, scenario: Scenario | None = None
     prep = scenario.prepare(design, effects)
     y0 = initial_state(prep, compiled=backend == "fast")
     Y, stats = integrate(prep, y0, backend, rtol, atol)
-    from flowdivider.simulation.postprocess import load_flows, verdicts
+    from flowdivider.simulation.postprocess import Rows, load_flows, verdicts
 
     # until_steady for one run: each record judged on its load flows, the last record's
     # kept for finish (the other outputs are made only if the result's ``out`` is read)
     while True:
         U, OUT = load_flows(prep, Y)
+        rows = None
         if not needs_longer_record(prep, False, True):
             break
-        steady, stable = verdicts([prep], Y[None], OUT[None], U[None])[0]
+        rows = Rows([prep], Y[None], OUT[None], U[None])  # the verdict's, and finish's
+        steady, stable = verdicts([prep], Y[None], OUT[None], U[None], rows)[0]
         if not needs_longer_record(prep, steady, stable):
             break
         got = continue_runs([prep], [Y], backend, rtol, atol)[0]
         if isinstance(got, str):
             raise SolverError(got)
         prep, Y, stats = got[0], got[1], add_stats(stats, got[2])
-    return finish(prep, Y, backend, stats, effects, metrics, U_loads=(U, OUT))
+    return finish(prep, Y, backend, stats, effects, metrics, U_loads=(U, OUT), rows=rows)
