@@ -1,4 +1,4 @@
-"""Speed of the compiled core (``simulation.rodas4`` bound to the valve in ``simulation.fast``).
+"""Speed of the compiled core (``simulation.rosenbrock`` bound to the valve in ``simulation.fast``).
 
 Plain script::
 
@@ -42,8 +42,8 @@ from flowdivider import model, sizing, steady
 from flowdivider.design import ValveDesign
 from flowdivider.errors import ParameterError
 from flowdivider.scenarios import signals as inputs
-from flowdivider.simulation import _packing, fast, rodas4
-from flowdivider.simulation._rodas4_steps import work_arrays
+from flowdivider.simulation import _packing, fast, rosenbrock
+from flowdivider.simulation._rosenbrock_steps import work_arrays
 
 
 def standard_case(design: ValveDesign | None = None, n_out: int = 1001) -> dict:
@@ -71,7 +71,7 @@ def bench_single(repeat: int = 20) -> dict:
     # the bare kernel: what a caller that packs once would pay
     packed = _packing.pack_segments([c["segs"]], model.N_INPUTS)
     Y = np.empty((1, c["t_out"].size, model.N_STATES))
-    info = np.zeros((1, rodas4.N_INFO))
+    info = np.zeros((1, rosenbrock.N_INFO))
     args = (c["y0"][None].copy(), c["p"][None].copy(), *packed, c["t_out"], 1e-6,
             fast.DEFAULT_ATOL.copy(), model.STATE_SCALE.copy(), 500_000, np.inf, False, Y,
             info)

@@ -1,8 +1,8 @@
 """The compiled backend agrees with the scipy reference (issues 6 and 10).
 
 Both integrate the same ``model_eval`` at ``rtol = 1e-6`` (per-state ``atol`` 1e-6 of
-each state's scale): the reference with Radau IIA (order 5), the fast path with Rodas4
-(order 4).  Acceptance (issue 10): load flows within 0.1 % of ``Q_s`` at every output
+each state's scale): the reference with Radau IIA (order 5), the fast path with Rodas5P
+(order 5).  Acceptance (issue 10): load flows within 0.1 % of ``Q_s`` at every output
 time, ``%E_ss`` within 0.01 points, and every other metric within 1 % (relative, or
 1e-3 % of Q_s absolute for metrics near zero, where a relative comparison is
 meaningless) on the three scenarios and on random designs inside the optimisation
@@ -142,5 +142,5 @@ def test_stats_have_the_same_keys_on_every_backend():
         assert tuple(row) == STATS_KEYS, backend
     fast = simulate(None, standard_test(), backend="fast").stats
     ref = simulate(None, standard_test(), backend="scipy").stats
-    assert fast["n_steps"] > 0 and fast["n_lu"] is None      # Rodas4 counts steps
+    assert fast["n_steps"] > 0 and fast["n_lu"] is None      # Rodas5P counts steps
     assert ref["n_steps"] is None and ref["n_lu"] > 0        # solve_ivp counts LUs

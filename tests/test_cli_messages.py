@@ -77,9 +77,9 @@ def test_compile_notice_once_for_flowdivider_cached_kernels(capsys):
 
     n = _CompileNotice()
     n.on_start(_event("scipy.something"))
-    n.on_start(_event("flowdivider.simulation.rodas4", cached=False))
+    n.on_start(_event("flowdivider.simulation.rosenbrock", cached=False))
     assert capsys.readouterr().err == ""
-    n.on_start(_event("flowdivider.simulation.rodas4"))
+    n.on_start(_event("flowdivider.simulation.rosenbrock"))
     n.on_start(_event("flowdivider.simulation._newton"))
     assert capsys.readouterr().err == COMPILE_NOTICE + "\n"
     assert "compiling the simulation core" in COMPILE_NOTICE

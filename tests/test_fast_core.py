@@ -1,11 +1,12 @@
-"""The compiled core: the generic Rodas4 (``simulation.rodas4``), the valve binding
-(``simulation.fast``), the compiled Newton (``simulation._newton``) and the one input
-interpolator and equilibrium residual they share with the Python paths.
+"""The compiled core: the generic Rosenbrock integrator, Rodas5P
+(``simulation.rosenbrock``), the valve binding (``simulation.fast``), the compiled
+Newton (``simulation._newton``) and the one input interpolator and equilibrium
+residual they share with the Python paths.
 
 1. The integrator on stiff problems with known solutions (Robertson, van der Pol with
    mu = 1000, a stiff linear system against the matrix exponential, stiff linear
    tracking of ramps and steps through segments, explicit time dependence), each with
-   its own small compiled right-hand side through :func:`rodas4.make_integrator`.
+   its own small compiled right-hand side through :func:`rosenbrock.make_integrator`.
 2. Failures are reported with a named status and a time, never as silent NaN.
 3. The valve model: the compiled right-hand side equals the Python ``model.rhs``;
    ``run_fast`` agrees with scipy's ``solve_ivp`` on ``model.rhs`` for the standard
@@ -32,9 +33,9 @@ from flowdivider.design import ValveDesign
 from flowdivider.errors import ParameterError
 from flowdivider.scenarios import signals as inputs
 from flowdivider.scenarios.signals import Segment
-from flowdivider.simulation import _newton, _outputs, fast, rodas4
+from flowdivider.simulation import _newton, _outputs, fast, rosenbrock
 from flowdivider.simulation._jit import source_key
-from flowdivider.simulation.rodas4 import STATUS_MESSAGES, Status
+from flowdivider.simulation.rosenbrock import STATUS_MESSAGES, Status
 
 # ---------------------------------------------------------------- small test problems
 # One compiled right-hand side serves every small problem (selected by p[0]), so the
@@ -67,8 +68,8 @@ def _problems(t, y, p, u, out, dy):
         dy[0] = y[0] * y[0]
 
 
-_BASE = rodas4.make_integrator(_problems, 1, 0, name="test problems",
-                               key=source_key([__file__]))
+_BASE = rosenbrock.make_integrator(_problems, 1, 0, name="test problems",
+                                   key=source_key([__file__]))
 
 
 def _integ(n_states: int, n_inputs: int = 0, time_dependent: bool = False):
@@ -91,7 +92,7 @@ def test_robertson_at_t40_matches_hairer_wanner():
     modest amplification (observed 2e-10 for y2); 1e-8 relative leaves room.
     """
     ref = np.array([7.1582706871941e-01, 9.1855347645578e-06, 2.8416374574583e-01])
-    r = rodas4.integrate(_integ(3), [1.0, 0.0, 0.0], [ROBERTSON], _plain(0.0, 40.0),
+    r = rosenbrock.integrate(_integ(3), [1.0, 0.0, 0.0], [ROBERTSON], _plain(0.0, 40.0),
                          [0.0, 40.0], rtol=1e-9, atol=[1e-12, 1e-16, 1e-12])
     assert r.status == 0, r.message
     np.testing.assert_allclose(r.Y[-1], ref, rtol=1e-8)
@@ -119,7 +120,7 @@ def test_van_der_pol_mu1000_period_matches_asymptotics():
     T_asym = (3.0 - 2.0 * math.log(2.0)) * mu + 3.0 * a * mu ** (-1.0 / 3.0) \
         - 2.0 / 3.0 * math.log(mu) / mu
     t_out = np.arange(0.0, 2500.0 + 1e-9, 0.01)
-    r = rodas4.integrate(_integ(2), [2.0, 0.0], [VDP, mu], _plain(0.0, 2500.0), t_out,
+    r = rosenbrock.integrate(_integ(2), [2.0, 0.0], [VDP, mu], _plain(0.0, 2500.0), t_out,
                          rtol=1e-9, atol=1e-9)
     assert r.status == 0, r.message
     y = r.Y[:, 0] - 1.5
@@ -147,7 +148,7 @@ def test_linear_stiff_system_matches_matrix_exponential():
     A = S @ D @ np.linalg.inv(S)
     y0 = np.array([1.0, -0.5, 0.25, 2.0, 1.0])
     t_out = np.linspace(0.0, 2.0, 4001)
-    r = rodas4.integrate(_integ(5), y0, np.r_[LINEAR, A.ravel()], _plain(0.0, 2.0), t_out,
+    r = rosenbrock.integrate(_integ(5), y0, np.r_[LINEAR, A.ravel()], _plain(0.0, 2.0), t_out,
                          rtol=1e-7, atol=1e-10, jscale=1.0)
     assert r.status == 0, r.message
     exact = np.array([scipy.linalg.expm(A * t) @ y0 for t in t_out])
@@ -182,7 +183,7 @@ def test_tracking_ramp_and_step_through_segments():
     segs = inputs.segments(sig, 1.2)
     assert len(segs) == 2
     t_out = np.unique(np.r_[np.linspace(0.0, 1.2, 241), 0.8])
-    r = rodas4.integrate(_integ(1, 2), [0.5], [TRACKING, k], segs, t_out, rtol=1e-8,
+    r = rosenbrock.integrate(_integ(1, 2), [0.5], [TRACKING, k], segs, t_out, rtol=1e-8,
                          atol=1e-10)
     assert r.status == 0, r.message
     pieces = [(0.0, 0.2, 0.0, 0.0), (0.2, 0.6, 0.0, 2.5), (0.6, 0.8, 1.0, 0.0),
@@ -200,7 +201,7 @@ def test_explicit_time_dependence():
     rtol 1e-8: errors ~1e-8; bound 1e-6.
     """
     t_out = np.linspace(0.0, 3.0, 301)
-    r = rodas4.integrate(_integ(1, 0, True), [1.0], [EXPLICIT_T, 50.0], _plain(0.0, 3.0),
+    r = rosenbrock.integrate(_integ(1, 0, True), [1.0], [EXPLICIT_T, 50.0], _plain(0.0, 3.0),
                          t_out, rtol=1e-8, atol=1e-10)
     assert r.status == 0, r.message
     assert np.abs(r.Y[:, 0] - (np.sin(t_out) + np.exp(-50.0 * t_out))).max() < 1e-6
@@ -214,7 +215,7 @@ def test_tighter_tolerance_gives_smaller_error():
     exact = np.exp(np.outer(t_out, np.diag(A))) * y0
     errs = []
     for rtol in (1e-5, 1e-8):
-        r = rodas4.integrate(_integ(5), y0, np.r_[LINEAR, A.ravel()], _plain(0.0, 1.0),
+        r = rosenbrock.integrate(_integ(5), y0, np.r_[LINEAR, A.ravel()], _plain(0.0, 1.0),
                              t_out, rtol=rtol, atol=rtol * 1e-3, jscale=1.0)
         errs.append(np.abs(r.Y - exact).max())
     assert errs[1] < errs[0] / 100
@@ -226,7 +227,7 @@ def test_tighter_tolerance_gives_smaller_error():
 def test_blow_up_is_reported_with_its_time():
     """y' = y^2, y(0) = 1 blows up at t = 1 (y = 1/(1-t)): a status, the time, NaN only after."""
     t_out = np.linspace(0.0, 2.0, 201)
-    r = rodas4.integrate(_integ(1), [1.0], [BLOWUP], _plain(0.0, 2.0), t_out, rtol=1e-8,
+    r = rosenbrock.integrate(_integ(1), [1.0], [BLOWUP], _plain(0.0, 2.0), t_out, rtol=1e-8,
                          atol=1e-10)
     assert r.status in (Status.UNDERFLOW, Status.NONFINITE)
     assert r.message.startswith(STATUS_MESSAGES[Status(r.status)])
@@ -248,23 +249,23 @@ def test_too_many_steps_is_reported(standard):
 
 def test_status_codes_are_named_and_map_to_their_messages():
     """Every status code is a :class:`Status` member with a module-level int twin (what
-    the kernels compare against), and :func:`rodas4.status_message` starts with its
+    the kernels compare against), and :func:`rosenbrock.status_message` starts with its
     :data:`STATUS_MESSAGES` text, then names the time of a failure (and the step size of
     an underflow, the limit of a step budget)."""
     assert [int(s) for s in Status] == [0, 1, 2, 3]
     assert set(STATUS_MESSAGES) == set(Status)
-    twins = {"OK": rodas4.ST_OK, "UNDERFLOW": rodas4.ST_UNDERFLOW,
-             "MAX_STEPS": rodas4.ST_MAX_STEPS, "NONFINITE": rodas4.ST_NONFINITE}
+    twins = {"OK": rosenbrock.ST_OK, "UNDERFLOW": rosenbrock.ST_UNDERFLOW,
+             "MAX_STEPS": rosenbrock.ST_MAX_STEPS, "NONFINITE": rosenbrock.ST_NONFINITE}
     for name, code in twins.items():
         assert type(code) is int and Status[name] == code
         assert fast.__dict__[f"ST_{name}"] == code  # still importable from fast
-    assert rodas4.status_message(Status.OK, 0.25, 1e-9, 20) == "ok"
+    assert rosenbrock.status_message(Status.OK, 0.25, 1e-9, 20) == "ok"
     for st in (Status.UNDERFLOW, Status.MAX_STEPS, Status.NONFINITE):
-        msg = rodas4.status_message(st, 0.25, 1e-9, 20)
+        msg = rosenbrock.status_message(st, 0.25, 1e-9, 20)
         assert msg.startswith(STATUS_MESSAGES[st]) and msg.endswith("at t = 0.25 s")
-    assert "h = 1e-09 s" in rodas4.status_message(Status.UNDERFLOW, 0.25, 1e-9, 20)
-    assert "max_steps = 20" in rodas4.status_message(Status.MAX_STEPS, 0.25, 1e-9, 20)
-    assert rodas4.status_message(7, 0.25) == "failure code 7 at t = 0.25 s"
+    assert "h = 1e-09 s" in rosenbrock.status_message(Status.UNDERFLOW, 0.25, 1e-9, 20)
+    assert "max_steps = 20" in rosenbrock.status_message(Status.MAX_STEPS, 0.25, 1e-9, 20)
+    assert rosenbrock.status_message(7, 0.25) == "failure code 7 at t = 0.25 s"
 
 
 def test_bad_arguments_raise_parameter_error(standard):
@@ -415,7 +416,7 @@ def test_standard_step_matches_scipy_bdf(standard):
     """As above against ``solve_ivp(method="BDF")`` (30-60 s: BDF crawls on the lightly
     damped spool mode).  In the creep phase (0.57-0.75 s) the Stribeck friction makes
     that mode unstable (Jacobian eigenvalues ~ +2e3 +- 3e4j 1/s); BDF's small steps
-    resolve the small oscillation it grows into, the L-stable Rodas4 with large steps
+    resolve the small oscillation it grows into, the L-stable Rosenbrock method with large steps
     damps it; the load flows differ by ~2e-3 % of Qs, well inside 0.1 %.
     """
     s = standard
@@ -484,7 +485,7 @@ def test_inputs_at_takes_right_values_at_jumps(standard):
 
 def test_stribeck_decay_hides_no_unresolved_limit_cycle():
     """With the old tanh friction law a Stribeck decay (F_c < F_s) made the creeping
-    spool's hydraulic-spring mode locally unstable; L-stable Rodas4 steps damped that
+    spool's hydraulic-spring mode locally unstable; L-stable Rosenbrock steps damped that
     micro limit cycle and capping the step (h_max) resolved it (0.1: a 1e-3 m/s
     oscillation).  The LuGre law (docs/model.md 2.6) holds a slow spool stuck instead of
     creeping, so the creep phase the oscillation lived in is gone: resolving the 4.7 kHz
@@ -672,7 +673,7 @@ def test_jacobian_pattern_covers_every_nonzero_of_the_model():
 
 
 def test_column_groups_share_no_row_and_cover_every_column():
-    groups, mask = rodas4.column_groups(model.JAC_PATTERN)
+    groups, mask = rosenbrock.column_groups(model.JAC_PATTERN)
     cols = groups[groups >= 0]
     assert sorted(cols.tolist()) == list(range(model.N_STATES))
     for g in groups:
@@ -686,12 +687,12 @@ def test_column_groups_share_no_row_and_cover_every_column():
 def test_grouped_jacobian_integrates_bitwise_like_the_dense_one():
     """Columns of a group share no row, so each entry of the grouped difference is the
     very number the column's own difference gives: the same run, step for step."""
-    dense = rodas4.make_integrator(fast.model_rhs, model.N_STATES, model.N_INPUTS,
+    dense = rosenbrock.make_integrator(fast.model_rhs, model.N_STATES, model.N_INPUTS,
                                    model.N_OUTPUTS, key=fast.VALVE_KEY, name="dense model")
     s = _standard_setup(ValveDesign())
-    a = rodas4.integrate(fast.MODEL_INTEGRATOR, s["y0"], s["p"], s["segs"], s["t_out"],
+    a = rosenbrock.integrate(fast.MODEL_INTEGRATOR, s["y0"], s["p"], s["segs"], s["t_out"],
                          atol=fast.DEFAULT_ATOL, jscale=model.STATE_SCALE)
-    b = rodas4.integrate(dense, s["y0"], s["p"], s["segs"], s["t_out"],
+    b = rosenbrock.integrate(dense, s["y0"], s["p"], s["segs"], s["t_out"],
                          atol=fast.DEFAULT_ATOL, jscale=model.STATE_SCALE)
     assert a.n_steps == b.n_steps and a.n_rejected == b.n_rejected
     assert np.array_equal(a.Y, b.Y)
@@ -703,7 +704,7 @@ def test_block_elimination_of_trailing_uncoupled_states_is_exact():
     nothing off the diagonal (the model puts its load lags and unconnected cylinders
     last); solve_stage must give the same solution as the whole matrix: against numpy's
     LAPACK solve, 1e-12 relative (both are backward stable on this well-conditioned E)."""
-    from flowdivider.simulation._rodas4_steps import GAMMA, iteration_matrix, solve_stage
+    from flowdivider.simulation._rosenbrock_steps import GAMMA, iteration_matrix, solve_stage
 
     rng = np.random.default_rng(5)
     for n_trail in (0, 1, 6):
@@ -730,7 +731,7 @@ def test_the_model_puts_its_uncoupled_states_last(standard):
     cylinders connected the whole 16 (they couple to the load lines)."""
     from flowdivider.analysis.linearization import numerical_jacobian
     from flowdivider.scenarios import sync_test
-    from flowdivider.simulation._rodas4_steps import leading_block
+    from flowdivider.simulation._rosenbrock_steps import leading_block
     from flowdivider.simulation.run import initial_state
 
     s = standard
@@ -742,3 +743,86 @@ def test_the_model_puts_its_uncoupled_states_last(standard):
     J = numerical_jacobian(lambda y: fast.rhs_compiled(y, prep.p, prep.u0), y0,
                            1e-6 * model.STATE_SCALE)
     assert leading_block(J) == model.N_STATES
+
+
+# ---------------------------------------------------------------- the method's tables
+def _fixed_step_run(N: int, T: float = 2.0):
+    """The tables of ``_rosenbrock_steps`` (the kernel's own) applied with fixed steps, in
+    numpy, to ``y' = N(y) - N(u(t)) + u'(t)`` whose solution is ``u(t)`` (non-autonomous:
+    the ``gamma_i h df/dt`` terms count), with the exact Jacobian; the error at ``T`` and
+    the largest error of the dense output at three interior points of each step."""
+    from flowdivider.simulation import _rosenbrock_steps as rs
+
+    def u(t):
+        return np.array([2 + np.sin(t), 1 + np.cos(t) * np.exp(-t / 2)])
+
+    def du(t):
+        return np.array([np.cos(t), (-np.sin(t) - 0.5 * np.cos(t)) * np.exp(-t / 2)])
+
+    def d2u(t):
+        return np.array([-np.sin(t), (np.sin(t) - 0.75 * np.cos(t)) * np.exp(-t / 2)])
+
+    def nl(y):
+        return np.array([-y[0] ** 2 + y[0] * y[1], -y[1] ** 3 + np.sin(y[0])])
+
+    def jac(y):
+        return np.array([[-2 * y[0] + y[1], y[0]], [np.cos(y[0]), -3 * y[1] ** 2]])
+
+    h, t, y = T / N, 0.0, u(0.0)
+    dense_err = 0.0
+    for _ in range(N):
+        E = np.eye(2) / (rs.GAMMA * h) - jac(y)
+        ft = -jac(u(t)) @ du(t) + d2u(t)
+        K = np.zeros((rs.N_STAGES, 2))
+        for i in range(rs.N_STAGES):
+            yi = y + rs.A[i, :i] @ K[:i]
+            b = nl(yi) - nl(u(t + rs.ALPHA[i] * h)) + du(t + rs.ALPHA[i] * h) \
+                + rs.C[i, :i] @ K[:i] / h + rs.GAMMA_I[i] * h * ft
+            K[i] = np.linalg.solve(E, b)
+        ynew = yi + K[-1]
+        for s in (0.25, 0.5, 0.75):
+            out = np.empty(2)
+            rs.dense(y, ynew, K.copy(), s, out)
+            dense_err = max(dense_err, float(np.abs(out - u(t + s * h)).max()))
+        t, y = t + h, ynew
+    return float(np.abs(y - u(T)).max()), dense_err
+
+
+def test_the_method_tables_are_of_order_five_with_a_dense_output_of_order_four():
+    """Rodas5P is of order 5 (Steinebach 2023): halving a fixed step divides the global
+    error by 2^5 = 32.  Its dense output is of order 4: a local error ~h^5 at interior
+    points, on top of the solution's global h^5, so the interior error falls as h^5 too
+    (order 3 would give h^4).  Observed on this problem (N = 40 -> 80 -> 160): 4.81 and
+    4.91 for the solution, 4.87 and 4.93 inside the steps.  The bound 4.5 fails the
+    previous method, Rodas4 (3.78, 3.90 and 3.84, 3.92 measured on the same problem), and
+    any slip in a coefficient that costs an order."""
+    errs = [_fixed_step_run(N) for N in (40, 80, 160)]
+    g = [errs[k][0] / errs[k + 1][0] for k in range(2)]
+    d = [errs[k][1] / errs[k + 1][1] for k in range(2)]
+    assert min(np.log2(g)) > 4.5, np.log2(g)
+    assert min(np.log2(d)) > 4.5, np.log2(d)
+
+
+def test_the_error_estimate_is_of_the_embedded_order_four():
+    """``k_8`` (the error estimate: the solution minus the embedded order-4 one) is
+    ``O(h^5)`` over one step from the exact solution, the order the controller's
+    exponent 1/5 assumes (``ERR_EXP``)."""
+    from flowdivider.simulation import _rosenbrock_steps as rs
+
+    lam = np.array([[-2.0, 1.0], [0.5, -1.0]])  # f(y) = lam y + 0.1 sin(y)
+
+    def k_last(h):
+        y = np.array([1.0, 0.5])
+        E = np.eye(2) / (rs.GAMMA * h) - lam
+        K = np.zeros((rs.N_STAGES, 2))
+        E -= 0.1 * np.diag(np.cos(y))  # with the exact Jacobian of f at y
+        for i in range(rs.N_STAGES):
+            yi = y + rs.A[i, :i] @ K[:i]
+            b = lam @ yi + 0.1 * np.sin(yi) + rs.C[i, :i] @ K[:i] / h
+            K[i] = np.linalg.solve(E, b)
+        return float(np.abs(K[-1]).max())
+
+    hs = 0.1 / 2.0 ** np.arange(4)
+    slopes = np.log2([k_last(hs[k]) / k_last(hs[k + 1]) for k in range(3)])
+    assert rs.ERR_EXP == pytest.approx(1.0 / 5.0)
+    assert min(slopes) > 4.6 and max(slopes) < 5.4, slopes

@@ -51,7 +51,7 @@ from flowdivider.sizing import Sizing, size_design
 # ---------------------------------------------------------------- state layout
 #: the states whose derivative can depend on themselves alone (the load lags; the
 #: cylinders when none is connected) come last, so that the integrator factorises only
-#: the leading block of its iteration matrix when they do (rodas4.iteration_matrix)
+#: the leading block of its iteration matrix when they do (rosenbrock.iteration_matrix)
 STATE_NAMES = ("x", "v", "Ps", "Pa1", "Pa2", "PL1", "PL2", "Pb1", "Pb2", "z", "Pc1", "Pc2",
                "y1", "yd1", "y2", "yd2")
 (S_X, S_V, S_PS, S_PA1, S_PA2, S_PL1, S_PL2, S_PB1, S_PB2, S_Z, S_PC1, S_PC2,

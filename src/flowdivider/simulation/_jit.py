@@ -4,7 +4,7 @@ numba caches a compiled function keyed on the file that *defines* it (its path a
 modification stamp) and on its closure variables; it does not notice edits to the
 functions it calls.  A kernel of the core inlines code from several files (the model,
 the physics, the residual in ``steady.py``, the interpolator in ``scenarios/signals.py``,
-the Rodas4 pieces), so every kernel is made by a factory that closes over a *stamp* of
+the Rosenbrock pieces), so every kernel is made by a factory that closes over a *stamp* of
 those files (:func:`source_key`) and references it (:func:`stamp`): numba hashes the
 closure variables into the cache key, so editing any of the files recompiles instead of
 silently reusing stale machine code.
@@ -72,11 +72,11 @@ def model_sources() -> list[Path]:
 
 def core_sources() -> list[Path]:
     """The files of the generic compiled core that every kernel inlines: this module,
-    the linear algebra, the Rodas4 pieces and integrator and the one input interpolator
-    (``scenarios/signals.py``)."""
+    the linear algebra, the Rosenbrock (Rodas5P) pieces and integrator and the one input
+    interpolator (``scenarios/signals.py``)."""
     sim = _PKG / "simulation"
-    return [sim / "_jit.py", sim / "_linalg.py", sim / "_rodas4_steps.py", sim / "rodas4.py",
-            _PKG / "scenarios" / "signals.py"]
+    return [sim / "_jit.py", sim / "_linalg.py", sim / "_rosenbrock_steps.py",
+            sim / "rosenbrock.py", _PKG / "scenarios" / "signals.py"]
 
 
 def valve_sources() -> list[Path]:

@@ -1,8 +1,8 @@
-"""The fast backend: the valve model bound to the compiled Rodas4 integrator.
+"""The fast backend: the valve model bound to the compiled Rodas5P integrator.
 
 The compiled core is in parts:
 
-* :mod:`flowdivider.simulation.rodas4`: the generic Rodas4 integrator
+* :mod:`flowdivider.simulation.rosenbrock`: the generic Rosenbrock (Rodas5P) integrator
   (:func:`make_integrator`, :func:`integrate`, :func:`integrate_batch`, :class:`Status`);
 * :mod:`flowdivider.simulation._newton`: the compiled static equilibrium
   (:func:`equilibrium_fast`, :func:`equilibrium_fast_batch`) on the one residual
@@ -52,7 +52,7 @@ from flowdivider.simulation._jit import (
     valve_sources,
 )
 from flowdivider.simulation._newton import equilibrium_fast, equilibrium_fast_batch
-from flowdivider.simulation.rodas4 import (
+from flowdivider.simulation.rosenbrock import (
     ST_MAX_STEPS,
     ST_NONFINITE,
     ST_OK,
@@ -109,7 +109,7 @@ def model_rhs(t, y, p, u, out, dy):
     model_eval(y, p, u, dy, out)
 
 
-#: the compiled Rodas4 integrator of the valve model
+#: the compiled Rodas5P integrator of the valve model
 MODEL_INTEGRATOR = make_integrator(model_rhs, N_STATES, N_INPUTS, N_OUTPUTS, key=VALVE_KEY,
                                    name="flowdivider model", sparsity=JAC_PATTERN)
 
@@ -271,7 +271,7 @@ def run_fast(y0: np.ndarray, p: np.ndarray, segs: list[Segment], t_out: np.ndarr
              rtol: float = 1e-6, atol: np.ndarray | None = None,
              max_steps: int = 500_000, *, h_max: float | None = None,
              check: bool = True) -> FastRun:
-    """Simulate the valve model with the compiled Rodas4 integrator.
+    """Simulate the valve model with the compiled Rodas5P integrator.
 
     Parameters
     ----------
@@ -294,7 +294,7 @@ def run_fast(y0: np.ndarray, p: np.ndarray, segs: list[Segment], t_out: np.ndarr
         does not resolve even where that mode is physically *unstable*; cap the step
         (below ~1/|lambda| of the mode) to see such a growing oscillation.
     check : bool
-        False skips the argument checks (:func:`~flowdivider.simulation.rodas4.
+        False skips the argument checks (:func:`~flowdivider.simulation.rosenbrock.
         integrate_batch`) for arguments made by a prepared scenario (``simulate``).
 
     Returns

@@ -1,7 +1,7 @@
 """One run: :func:`simulate` a design through a scenario on a backend.
 
 Backends by name (:data:`BACKENDS`): ``"fast"`` (the default) is the model compiled by
-numba inside a compiled Rosenbrock (Rodas4) integrator; ``"scipy"`` is scipy's
+numba inside a compiled Rosenbrock (Rodas5P) integrator; ``"scipy"`` is scipy's
 ``solve_ivp`` (Radau) on the plain Python model, the trusted reference.  Both
 integrate the same :func:`flowdivider.model.model_eval`, start from the static
 equilibrium of the inputs at ``t = 0`` and restart at every input discontinuity.

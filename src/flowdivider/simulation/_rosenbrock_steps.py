@@ -1,9 +1,10 @@
-"""The pieces of the Rodas4 method that do not call the right-hand side.
+"""The pieces of the Rodas5P method that do not call the right-hand side.
 
-Coefficients (Hairer & Wanner, *Solving ODEs II*, Sec. IV.7; ``rodas.f``), the
-controller constants, the work-array layout and the ``register_jitable`` step pieces
-(starting step, iteration matrix, error norm, step-size controller, dense output).
-See :mod:`flowdivider.simulation.rodas4` for the method; it assembles these.
+Coefficients (Steinebach, *BIT Numer. Math.* 63, 2023; the digits of OrdinaryDiffEq.jl's
+``Rodas5PTableau``), the controller constants, the work-array layout and the
+``register_jitable`` step pieces (starting step, iteration matrix, error norm,
+step-size controller, dense output).  See :mod:`flowdivider.simulation.rosenbrock`
+for the method; it assembles these.
 """
 
 from __future__ import annotations
@@ -20,45 +21,56 @@ from flowdivider.simulation._linalg import copy_to, lu_factor_lead, lu_solve_lea
 I_STATUS, I_TFAIL, I_HFAIL, I_NACC, I_NREJ, I_NJAC, I_NFEV, I_KEY = range(8)
 N_INFO = 8
 
-# ---------------------------------------------------------------- Rodas4 coefficients
-# Hairer & Wanner, Solving ODEs II, Sec. IV.7; the digits of rodas.f (ROCOE, METH = 1).
-GAMMA = 0.25
-_C2, _C3, _C4 = 0.386, 0.21, 0.63
-_D1, _D2, _D3, _D4 = 0.25, -0.1043, 0.1035, -0.3620000000000023e-01
-_A21 = 0.1544000000000000e01
-_A31, _A32 = 0.9466785280815826e00, 0.2557011698983284e00
-_A41, _A42, _A43 = 0.3314825187068521e01, 0.2896124015972201e01, 0.9986419139977817e00
-_A51, _A52 = 0.1221224509226641e01, 0.6019134481288629e01
-_A53, _A54 = 0.1253708332932087e02, -0.6878860361058950e00
-_C21 = -0.5668800000000000e01
-_C31, _C32 = -0.2430093356833875e01, -0.2063599157091915e00
-_C41, _C42, _C43 = -0.1073529058151375e00, -0.9594562251023355e01, -0.2047028614809616e02
-_C51, _C52 = 0.7496443313967647e01, -0.1024680431464352e02
-_C53, _C54 = -0.3399990352819905e02, 0.1170890893206160e02
-_C61, _C62, _C63 = 0.8083246795921522e01, -0.7981132988064893e01, -0.3152159432874371e02
-_C64, _C65 = 0.1631930543123136e02, -0.6058818238834054e01
-# dense output
-_E21, _E22, _E23 = 0.1012623508344586e02, -0.7487995877610167e01, -0.3480091861555747e02
-_E24, _E25 = -0.7992771707568823e01, 0.1025137723295662e01
-_E31, _E32, _E33 = -0.6762803392801253e00, 0.6087714651680015e01, 0.1643084320892478e02
-_E34, _E35 = 0.2476722511418386e02, -0.6594389125716872e01
-
-N_STAGES = 6
-# the coefficients as tables, row = stage (0-based); stage 5 evaluates at y5 + k5
-ALPHA = np.array([0.0, _C2, _C3, _C4, 1.0, 1.0])
-GAMMA_I = np.array([_D1, _D2, _D3, _D4, 0.0, 0.0])
+# ---------------------------------------------------------------- Rodas5P coefficients
+# G. Steinebach, "Construction of Rosenbrock-Wanner method Rodas5P and numerical
+# benchmarks within the Julia Differential Equations package", BIT Numer. Math. 63:27
+# (2023); the digits of Rodas5PTableau in SciML/OrdinaryDiffEq.jl
+# (lib/OrdinaryDiffEqRosenbrock/src/rosenbrock_tableaus.jl), which are in rodas.f's
+# transformed form: E k_i = f(t + alpha_i h, y + sum_j a_ij k_j) + sum_j c_ij k_j / h
+# + gamma_i h f_t with E = I/(gamma h) - J (Julia's W = J - I/(gamma h) = -E solves
+# W k = -(...): the same equations).  Order 5, embedded order 4 (the argument of the last
+# stage), stiffly accurate, L-stable; dense output of order 4.  The orders are checked in
+# tests/test_fast_core.py (fixed-step convergence on a problem with a known solution).
+GAMMA = 0.21193756319429014
+N_STAGES = 8
+#: the controller's exponent 1/(p + 1), p = 4 the order of the embedded solution
+ERR_EXP = 0.2
+ALPHA = np.array([0.0, 0.6358126895828704, 0.4095798393397535, 0.9769306725060716,
+                  0.4288403609558664, 1.0, 1.0, 1.0])
+GAMMA_I = np.array([0.21193756319429014, -0.42387512638858027, -0.3384627126235924,
+                    1.8046452872882734, 2.325825639765069, 0.0, 0.0, 0.0])
 A = np.zeros((N_STAGES, N_STAGES))
 C = np.zeros((N_STAGES, N_STAGES))
-A[1, :1] = (_A21,)
-A[2, :2] = (_A31, _A32)
-A[3, :3] = (_A41, _A42, _A43)
-A[4, :4] = (_A51, _A52, _A53, _A54)
-A[5, :5] = (_A51, _A52, _A53, _A54, 1.0)
-C[1, :1] = (_C21,)
-C[2, :2] = (_C31, _C32)
-C[3, :3] = (_C41, _C42, _C43)
-C[4, :4] = (_C51, _C52, _C53, _C54)
-C[5, :5] = (_C61, _C62, _C63, _C64, _C65)
+A[1, :1] = (3.0,)
+A[2, :2] = (2.849394379747939, 0.45842242204463923)
+A[3, :3] = (-6.954028509809101, 2.489845061869568, -10.358996098473584)
+A[4, :4] = (2.8029986275628964, 0.5072464736228206, -0.3988312541770524,
+            -0.04721187230404641)
+A[5, :5] = (-7.502846399306121, 2.561846144803919, -11.627539656261098,
+            -0.18268767659942256, 0.030198172008377946)
+A[6, :6] = (*A[5, :5], 1.0)  # stage 7 at stage 6's argument plus k6
+A[7, :7] = (*A[5, :5], 1.0, 1.0)  # stage 8 at stage 7's; the solution adds k8
+C[1, :1] = (-14.155112264123755,)
+C[2, :2] = (-17.97296035885952, -2.859693295451294)
+C[3, :3] = (147.12150275711716, -1.41221402718213, 71.68940251302358)
+C[4, :4] = (165.43517024871676, -0.4592823456491126, 42.90938336958603,
+            -5.961986721573306)
+C[5, :5] = (24.854864614690072, -3.0009227002832186, 47.4931110020768,
+            5.5814197821558125, -0.6610691825249471)
+C[6, :6] = (30.91273214028599, -3.1208243349937974, 77.79954646070892,
+            34.28646028294783, -19.097331116725623, -28.087943162872662)
+C[7, :7] = (37.80277123390563, -3.2571969029072276, 112.26918849496327,
+            66.9347231244047, -40.06618937091002, -54.66780262877968, -9.48861652309627)
+#: dense output (Julia's H): D_r = sum_j H[r, j] k_j,
+#: y(s) = (1 - s) y + s (y_new + (1 - s) (D_0 + s (D_1 + s D_2)))
+H = np.array([
+    [25.948786856663858, -2.5579724845846235, 10.433815404888879, -2.3679251022685204,
+     0.524948541321073, 1.1241088310450404, 0.4272876194431874, -0.17202221070155493],
+    [-9.91568850695171, -0.9689944594115154, 3.0438037242978453, -24.495224566215796,
+     20.176138334709044, 15.98066361424651, -6.789040303419874, -6.710236069923372],
+    [11.419903575922262, 2.8879645146136994, 72.92137995996029, 80.12511834622643,
+     -52.072871366152654, -59.78993625266729, -0.15582684282751913, 4.883087185713722],
+])
 
 _EPS = float(np.finfo(np.float64).eps)
 SQRT_EPS = math.sqrt(_EPS)
@@ -81,7 +93,7 @@ Opts = namedtuple("Opts", "rtol atol jscale max_steps h_max tdep")
 # ---------------------------------------------------------------- step pieces (generic)
 def work_arrays(n: int, n_in: int, n_out: int) -> tuple[np.ndarray, ...]:
     """The work buffers of one thread's runs, for :func:`work_views`: ``wf`` (seven
-    state vectors, the inputs and the ``out`` array, flat), the stages ``K`` (6, n),
+    state vectors, the inputs and the ``out`` array, flat), the stages ``K`` (N_STAGES, n),
     ``J`` and ``E`` (n, n) and the pivots ``wi`` (n,).  Two-dimensional arrays come
     ready made: a reshape inside the kernel costs a second of compile."""
     return (np.empty(7 * n + n_in + n_out), np.empty((N_STAGES, n)), np.empty((n, n)),
@@ -139,7 +151,8 @@ def initial_step_trial(y, f0, atol, rtol, span):
 def initial_step(y, f0, f1, atol, rtol, h0, d1, span, h_max):
     """Hairer's starting step, second part: ``d2 = ||f(t+h0, y+h0 f0) - f0|| / h0``
     (``f1`` is the first argument), then ``h = (0.01/max(d1, d2))^(1/4)`` for the
-    error order 3 of the embedded method, bounded by ``100 h0``, the span and ``h_max``."""
+    error order 4 of the embedded method (exponent :data:`ERR_EXP`), bounded by ``100 h0``,
+    the span and ``h_max``."""
     n = y.size
     d2 = 0.0
     for i in range(n):
@@ -152,7 +165,7 @@ def initial_step(y, f0, f1, atol, rtol, h0, d1, span, h_max):
     elif dm <= 1e-15:
         h = max(1e-6 * span, h0 * 1e-3)
     else:
-        h = (0.01 / dm) ** 0.25
+        h = (0.01 / dm) ** ERR_EXP
     return min(100.0 * h0, h, span, h_max)
 
 
@@ -234,12 +247,12 @@ def controller(h, err, first, reject, hold, errold):
     0.01).  A rejected step (``err > 1``) leaves the state as it was; right after a
     rejection the step may not grow.
     """
-    fac = min(FAC_MAX, max(FAC_MIN, err ** 0.25 / SAFE))
+    fac = min(FAC_MAX, max(FAC_MIN, err ** ERR_EXP / SAFE))
     hnew = h / fac
     if err > 1.0:
         return hnew, first, hold, errold
     if not first:
-        facgus = (hold / h) * (err * err / errold) ** 0.25 / SAFE
+        facgus = (hold / h) * (err * err / errold) ** ERR_EXP / SAFE
         facgus = min(FAC_MAX, max(FAC_MIN, facgus))
         fac = max(fac, facgus)
         hnew = h / fac
@@ -250,12 +263,17 @@ def controller(h, err, first, reject, hold, errold):
 
 @register_jitable
 def dense(y, ynew, K, s, out):
-    """Rodas4's continuous output at ``s = (t - t_n)/h`` in [0, 1] (rodas.f CONTRO)."""
+    """The continuous output of order 4 at ``s = (t - t_n)/h`` in [0, 1] (:data:`H`)."""
     s1 = 1.0 - s
     for i in range(y.size):
-        c3 = _E21 * K[0, i] + _E22 * K[1, i] + _E23 * K[2, i] + _E24 * K[3, i] + _E25 * K[4, i]
-        c4 = _E31 * K[0, i] + _E32 * K[1, i] + _E33 * K[2, i] + _E34 * K[3, i] + _E35 * K[4, i]
-        out[i] = y[i] * s1 + s * (ynew[i] + s1 * (c3 + s * c4))
+        d0 = 0.0
+        d1 = 0.0
+        d2 = 0.0
+        for j in range(N_STAGES):
+            d0 += H[0, j] * K[j, i]
+            d1 += H[1, j] * K[j, i]
+            d2 += H[2, j] * K[j, i]
+        out[i] = y[i] * s1 + s * (ynew[i] + s1 * (d0 + s * (d1 + s * d2)))
 
 
 @register_jitable

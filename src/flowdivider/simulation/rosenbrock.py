@@ -1,4 +1,5 @@
-r"""A generic compiled Rodas4 integrator (numba) for stiff ODEs with tabulated inputs.
+r"""A generic compiled Rosenbrock (Rodas5P) integrator (numba) for stiff ODEs with
+tabulated inputs.
 
 It knows nothing of the valve: :func:`make_integrator` compiles it for any
 ``register_jitable`` right-hand side ``rhs(t, y, p, u, out, dy)`` whose inputs ``u`` are
@@ -11,19 +12,25 @@ segments into flat arrays (:mod:`flowdivider.simulation._packing`) and wraps the
 
 Method
 ------
-Rodas4 (Hairer & Wanner, *Solving Ordinary Differential Equations II*, 2nd ed., 1996,
-Sec. IV.7; the coefficients of Hairer's ``rodas.f``, ``METH = 1``): a 6-stage,
-order-4, stiffly accurate, L-stable Rosenbrock method with an embedded order-3 error
-estimate and a continuous (dense) output of order 3.  Each step solves, with one LU of
-``E = I/(gamma h) - J`` (``gamma = 1/4``),
+Rodas5P (G. Steinebach, *BIT Numer. Math.* 63:27, 2023; the coefficients of
+OrdinaryDiffEq.jl, :mod:`flowdivider.simulation._rosenbrock_steps`): an 8-stage,
+order-5, stiffly accurate, L-stable Rosenbrock method with an embedded order-4 error
+estimate and a continuous (dense) output of order 4, in the transformed form of Hairer
+& Wanner (*Solving Ordinary Differential Equations II*, 2nd ed., 1996, Sec. IV.7, the
+code ``rodas.f``).  Each step solves, with one LU of ``E = I/(gamma h) - J``
+(``gamma = 0.2119...``),
 
 .. math::
     E\,k_i = f\Big(t + \alpha_i h,\; y + \sum_{j<i} a_{ij} k_j\Big)
              + \frac{1}{h}\sum_{j<i} c_{ij} k_j + \gamma_i h\, \frac{\partial f}{\partial t}
 
-for ``i = 1..6``; ``y_{n+1} = y + \sum_{j\le 5} a_{6j} k_j + k_6`` (stiffly accurate: the
-solution is the last stage's argument plus ``k_6``), and ``k_6`` is the error estimate
-(the difference to the embedded order-3 solution).  ``J`` is a forward-difference Jacobian with
+for ``i = 1..8``; ``y_{n+1} = y + \sum_{j\le 7} a_{8j} k_j + k_8`` (stiffly accurate: the
+solution is the last stage's argument plus ``k_8``), and ``k_8`` is the error estimate
+(the difference to the embedded order-4 solution, the last stage's argument).
+Steinebach built Rodas5P to keep its order on stiff problems where Rodas4 (``rodas.f``,
+this module's method until December 2026) drops to order 1 (Prothero-Robinson); on the
+standard test it takes 30 % fewer step attempts than Rodas4 at the same tolerance, with
+half the error (docs/model.md Sec. 11).  ``J`` is a forward-difference Jacobian with
 perturbation ``sqrt(eps) max(|y_j|, jscale_j)``, recomputed at every step (Rosenbrock
 methods need the exact Jacobian for their order).  ``df/dt`` is a forward difference
 in ``t`` taken only where the inputs ramp (unless the problem is declared
@@ -31,10 +38,11 @@ in ``t`` taken only where the inputs ramp (unless the problem is declared
 are linear between knots, so the right-hand side is smooth over every step.
 
 Step size: Hairer's error norm ``sqrt(mean((err_i / (atol_i + rtol max(|y_i|,
-|y_new_i|)))^2))`` and the predictive (Gustafsson) controller of ``rodas.f``
-(safety 0.9, growth at most 6x, shrink at most 5x per step, no growth right after a
-rejection); a non-finite stage or a singular ``E`` rejects the step and quarters
-``h``.  Each segment starts afresh (Hairer's starting-step estimate, a new Jacobian).
+|y_new_i|)))^2))`` and the predictive (Gustafsson) controller of ``rodas.f`` with the
+exponent ``1/5`` of an order-4 estimate (safety 0.9, growth at most 6x, shrink at most
+5x per step, no growth right after a rejection); a non-finite stage or a singular ``E``
+rejects the step and quarters ``h``.  Each segment starts afresh (Hairer's
+starting-step estimate, a new Jacobian).
 
 Failures are reported, never silent: a :class:`Status`, the time, and NaN only in the
 output rows after the failure.
@@ -43,7 +51,7 @@ Layout: the stages, the Jacobian and the segment loop call ``rhs`` and are there
 made per right-hand side by :func:`make_integrator` (closures, renamed and cache-stamped
 by :mod:`flowdivider.simulation._jit`); the coefficients and every piece that does not
 call ``rhs`` are module-level ``register_jitable`` functions in
-:mod:`flowdivider.simulation._rodas4_steps`.
+:mod:`flowdivider.simulation._rosenbrock_steps`.
 """
 
 from __future__ import annotations
@@ -77,7 +85,7 @@ from flowdivider.simulation._packing import (
     n_workers,
     pack_segments,
 )
-from flowdivider.simulation._rodas4_steps import (
+from flowdivider.simulation._rosenbrock_steps import (
     ALPHA,
     FAILED_STEP_SHRINK,
     GAMMA_I,
@@ -254,7 +262,7 @@ def _stage_functions(rhs, suffix: str, groups: np.ndarray | None, mask: np.ndarr
 
     @jit
     def step(t, h, T, U, p, w, o, ramp, info):
-        """One Rodas4 step from ``(t, w.y)``: the stages into ``w.K``, the solution into
+        """One Rodas5P step from ``(t, w.y)``: the stages into ``w.K``, the solution into
         ``w.ynew``; returns the error norm (inf if ``E`` is singular).
 
         The stage sums are written out here rather than in helpers: they run six times
@@ -406,7 +414,7 @@ CORE_KEY = source_key(core_sources())
 
 @dataclass(frozen=True)
 class Integrator:
-    """A compiled Rodas4 integrator specialised to one right-hand side.
+    """A compiled Rodas5P integrator specialised to one right-hand side.
 
     Built by :func:`make_integrator`; run with :func:`integrate` / :func:`integrate_batch`.
     ``kernel(lo, hi, Y0, P, segt, segK, segT, segU, nseg, t_out, rtol, atol, jscale,
@@ -414,7 +422,7 @@ class Integrator:
     ``lo..hi-1`` of packed arrays (:mod:`flowdivider.simulation._packing`) and releases
     the GIL, so threads can share a batch; ``info (m, N_INFO)`` receives the ``I_*``
     entries and ``wf, wK, wJ, wE, wi`` are the caller's work buffers
-    (``_rodas4_steps.work_arrays(n_states, n_inputs, n_out)``, one set per thread: the
+    (``_rosenbrock_steps.work_arrays(n_states, n_inputs, n_out)``, one set per thread: the
     kernel allocates nothing).  The kernel is
     generic in the sizes: one compiled ``rhs`` may serve several problems
     (``dataclasses.replace(integ, n_states=..., n_inputs=...)``).
@@ -434,7 +442,7 @@ def make_integrator(rhs, n_states: int, n_inputs: int, n_out: int = 1, *,
                     time_dependent: bool = False, cache: bool = True,
                     key: float = 0.0, name: str = "",
                     sparsity: np.ndarray | None = None) -> Integrator:
-    """Compile a Rodas4 integrator for ``rhs`` (see the module docstring for the method).
+    """Compile a Rodas5P integrator for ``rhs`` (see the module docstring for the method).
 
     Parameters
     ----------
