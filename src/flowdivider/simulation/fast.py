@@ -130,7 +130,9 @@ _integration_expected = False  # a fast simulation has started in this process
 def precompile_kernel() -> None:
     """Compile (or load) the integrator kernel into numba's disk cache: one tiny run
     through :func:`run_fast`, so that its argument types are those of every run.  What
-    the helper process of :func:`start_parallel_build` executes."""
+    the helper process of :func:`start_parallel_build` executes: about half of a first
+    run's compiling, the static solve and the post-processing being the other half
+    (measured: the summary core too in the helper made a first run 2 s longer)."""
     from flowdivider.design import ValveDesign
     from flowdivider.model import build_params
     from flowdivider.scenarios.signals import Constant, segments
@@ -142,6 +144,18 @@ def precompile_kernel() -> None:
         [Constant(0.0)] * (N_INPUTS - 4)
     run_fast(np.zeros(N_STATES), build_params(d, sizing=s), segments(sig, 1e-6),
              np.array([0.0, 1e-6]), max_steps=2)
+
+
+def _warm_summaries() -> None:
+    """Compile (or load) the summary core (:mod:`flowdivider.simulation._summary_core`)
+    with the argument types of every summary and verdict."""
+    from flowdivider.simulation import _summary_core as sc
+
+    t, q, share = np.linspace(0.0, 1.0, 5), np.ones((1, 5)), np.full(1, 0.5)
+    windows = np.array([0, 2, 3, 2, 3, 2], dtype=np.int64)
+    for S in (np.zeros((1, 5, 6)), np.zeros((1, 0, 6))):  # a summary, a verdict
+        sc.summary_core(t, q, q, q, S, q, share, share, windows, 0.75,
+                        np.empty((1, sc.N_COLUMNS)))
 
 
 def _usable_cores() -> int:
@@ -210,23 +224,23 @@ def expect_integration() -> None:
 
 def _warm_postprocessing() -> None:
     """Compile (or load) what a run needs after the integrator, with the argument types
-    of every run: the output and input series (:mod:`flowdivider.simulation._outputs`),
-    the metric core (:mod:`flowdivider.analysis._metrics_core`) and the summary core
-    (:mod:`flowdivider.simulation._summary_core`)."""
+    of every run, while the helper builds the integrator: the input series and the load
+    flows (:mod:`flowdivider.simulation._outputs`), the metric core
+    (:mod:`flowdivider.analysis._metrics_core`) and the summary core
+    (:func:`_warm_summaries`).  The full output series (``SimulationResult.out``) is
+    computed only when read, and compiled then."""
     from flowdivider.analysis._metrics_core import N_COLUMNS, metric_core
     from flowdivider.scenarios.signals import Constant, segments
-    from flowdivider.simulation import _summary_core as sc
-    from flowdivider.simulation._outputs import inputs_at, outputs_series_nb
+    from flowdivider.simulation._outputs import inputs_at, load_flows_nb
 
     sig = [Constant(0.0)] * N_INPUTS
     U = inputs_at(segments(sig, 1.0), sig, np.array([0.0, 1.0]))
-    outputs_series_nb(np.zeros((2, N_STATES)), np.ones(N_PARAMS), U)
+    Y = np.zeros((1, 2, N_STATES))
+    Y.flags.writeable = False  # the type of every call (postprocess.load_flows_rows)
+    load_flows_nb(Y, np.ones((1, N_PARAMS)), U[None], np.zeros((1, 2, 6)))
     t, q, share = np.linspace(0.0, 1.0, 5), np.ones((1, 5)), np.full(1, 0.5)
     metric_core(t, q, q, q, share, share, 0.25, 0.5, 0.005, 0.25, np.empty((1, N_COLUMNS)))
-    windows = np.array([0, 2, 3, 2, 3, 2], dtype=np.int64)
-    for S in (np.zeros((1, 5, 6)), np.zeros((1, 0, 6))):  # a summary, a verdict
-        sc.summary_core(t, q, q, q, S, q, share, share, windows, 0.75,
-                        np.empty((1, sc.N_COLUMNS)))
+    _warm_summaries()
 
 
 def await_parallel_build() -> None:
