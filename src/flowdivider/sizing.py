@@ -18,6 +18,7 @@ both loads at ``PL_nom``), ``Fo`` the centred opening.  The orifice areas follow
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import asdict, dataclass
 
@@ -135,7 +136,21 @@ def size_design(design: ValveDesign, PL_step: float = 15.0e6) -> Sizing:
     PL_step : float
         Steady load pressure of branch 1 after the standard test's step [Pa]
         (15 MPa in the paper, Sec. 4).
+
+    The result of a design (frozen, hashable) is kept for its next request: a run and
+    its stability objective size the same design (:data:`_SIZE_CACHE` entries).
     """
+    if type(design) is ValveDesign and type(PL_step) is float:
+        return _size_cached(design, PL_step)
+    return _size(design, PL_step)
+
+
+#: how many sized designs :func:`size_design` keeps (an optimiser's recent ones)
+_SIZE_CACHE = 512
+
+
+def _size(design: ValveDesign, PL_step: float) -> Sizing:
+    """:func:`size_design` itself."""
     from flowdivider.physics import annular_leakage_conductance
 
     d = design
@@ -183,3 +198,6 @@ def size_design(design: ValveDesign, PL_step: float = 15.0e6) -> Sizing:
         G_leak_centre=annular_leakage_conductance(d.r, d.delta, d.L_centre, d.mu, d.ecc),
         x_open=R_n - h0,
     )
+
+
+_size_cached = functools.lru_cache(maxsize=_SIZE_CACHE)(_size)

@@ -5,6 +5,7 @@ the values it runs with; :func:`get_scenario` finds them (and ``sync``,
 
 from __future__ import annotations
 
+import functools
 import warnings
 from collections.abc import Callable
 from dataclasses import replace
@@ -24,12 +25,25 @@ def standard_test(**options: Any) -> Scenario:
     pressures are 10 MPa at steady state; at ``t = 0.4 s`` branch 1's load orifice is
     reduced so that its steady load pressure becomes 15 MPa.  First record 2.0 s (extended
     until steady, :mod:`flowdivider.simulation.steadiness`).
+
+    Without options the one (immutable) default instance is returned: an optimiser
+    asks for it at every evaluation, and building it costs as much as a tenth of one.
     """
-    base = Scenario(
+    if not options:
+        return _default_standard_test()
+    return _described(_standard_base(), options, _standard_description)
+
+
+def _standard_base() -> Scenario:
+    return Scenario(
         name="standard", description="",
         t_end=2.0, dt_out=1e-3, step_time=0.4, phi_frac=0.5, Qs=1e-3, load="orifice",
         PL1_after=15.0e6)
-    return _described(base, options, _standard_description)
+
+
+@functools.cache
+def _default_standard_test() -> Scenario:
+    return _described(_standard_base(), {}, _standard_description)
 
 
 def _flow_text(Qs: float | None) -> str:

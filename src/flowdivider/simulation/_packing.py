@@ -101,8 +101,12 @@ def _vec(name: str, a, n: int) -> np.ndarray:
 
 
 def _positive_vec(name: str, a, n: int) -> np.ndarray:
-    v = _vec(name, a, n)
-    if not (np.all(np.isfinite(v)) and np.all(v > 0)):
+    if isinstance(a, np.ndarray) and a.shape == (n,) and a.dtype == np.float64:
+        v = a.copy()  # the common case (the model's tolerance vectors): no broadcast
+    else:
+        v = _vec(name, a, n)
+    # min > 0 is False for a NaN (min propagates it); max < inf excludes infinity
+    if not (v.min() > 0 and v.max() < math.inf):
         raise ParameterError(f"{name} must be > 0 and finite for every state")
     return v
 
