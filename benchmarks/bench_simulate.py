@@ -156,7 +156,7 @@ def main() -> None:
     rows = [
         ("standard test, scipy reference (Radau), fastest (median) of "
          f"{a.repeats}", f"{t_ref * 1e3:.1f} ms ({med_ref * 1e3:.1f} ms)"),
-        ("standard test, fast path (numba Rodas4), fastest (median) of "
+        ("standard test, fast path (numba Rodas5P), fastest (median) of "
          f"{a.repeats}", f"{t_fast * 1e3:.2f} ms ({med_fast * 1e3:.2f} ms)"),
         ("speed-up, one standard test (fastest; medians)",
          f"{t_ref / t_fast:.0f}x ({med_ref / med_fast:.0f}x)"),

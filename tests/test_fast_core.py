@@ -826,3 +826,24 @@ def test_the_error_estimate_is_of_the_embedded_order_four():
     slopes = np.log2([k_last(hs[k]) / k_last(hs[k + 1]) for k in range(3)])
     assert rs.ERR_EXP == pytest.approx(1.0 / 5.0)
     assert min(slopes) > 4.6 and max(slopes) < 5.4, slopes
+
+
+def test_skipping_the_checks_of_a_prepared_run_changes_nothing(standard):
+    """``check=False`` (``simulate``'s own call, on segments and a grid its prepared
+    scenario made) gives the same states to the bit as the checked call."""
+    s = standard
+    a = fast.run_fast(s["y0"], s["p"], s["segs"], s["t_out"])
+    b = fast.run_fast(s["y0"], s["p"], s["segs"], s["t_out"], check=False)
+    np.testing.assert_array_equal(a.Y, b.Y)
+    assert (a.n_steps, a.n_rejected) == (b.n_steps, b.n_rejected)
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, 0.0, -1e-6])
+def test_a_tolerance_vector_with_a_bad_entry_is_refused(standard, bad):
+    """The tolerance check (two reductions on a vector of the right shape) refuses NaN,
+    infinity, zero and a negative entry, naming the option."""
+    s = standard
+    atol = fast.DEFAULT_ATOL.copy()
+    atol[3] = bad
+    with pytest.raises(ParameterError, match="atol must be > 0 and finite"):
+        fast.run_fast(s["y0"], s["p"], s["segs"], s["t_out"], atol=atol)

@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import math
 import warnings
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -332,3 +333,20 @@ def test_to_dict_is_json_and_names_the_relative_plumbing():
     assert d["pilot_fraction"] == RIG_PILOT_FRACTION
     assert d["design_changes"] == {}
     json.dumps(d)
+
+
+def test_the_default_standard_test_is_built_once_and_is_the_standard_test():
+    """``standard_test()`` returns one immutable instance (an optimiser asks for it at
+    every evaluation); with options a new scenario, and the default is untouched."""
+    from dataclasses import FrozenInstanceError
+
+    from flowdivider.scenarios.named import _standard_base, _standard_description, standard_test
+
+    sc = standard_test()
+    assert standard_test() is sc
+    assert sc == replace(_standard_base(), description=_standard_description(sc))
+    hot = standard_test(temperature=60.0)
+    assert hot is not sc and hot.temperature == 60.0 and sc.temperature == 40.0
+    assert "60" in hot.description
+    with pytest.raises(FrozenInstanceError):
+        sc.t_end = 3.0  # type: ignore[misc]

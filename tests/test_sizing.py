@@ -118,3 +118,22 @@ def test_too_conductive_bridge_refused():
 def test_bad_step_pressure_refused():
     with pytest.raises(ParameterError, match="PL_step"):
         size_design(ValveDesign(), PL_step=-1.0)
+
+
+def test_a_kept_sizing_is_the_sizing_of_that_design():
+    """``size_design`` keeps its recent results (frozen): a repeated request gives the
+    very object computed from that design, a different design its own, and a design
+    that cannot be built is refused every time (a failure is never kept)."""
+    from flowdivider.sizing import _size
+
+    d = ValveDesign()
+    first = size_design(d)
+    assert size_design(ValveDesign()) is first  # equal designs: one entry
+    assert first == _size(d, 15.0e6)  # the uncached computation
+    other = size_design(d.with_values(r=d.r * 1.01))
+    assert other != first and other == _size(d.with_values(r=d.r * 1.01), 15.0e6)
+    assert size_design(d, 14.0e6) == _size(d, 14.0e6)
+    bad = d.with_values(r=8e-3, b=2.5e-3, Fo=0.15)  # notches wider than the spool
+    for _ in range(2):
+        with pytest.raises(ParameterError, match="geometry cannot be built"):
+            size_design(bad)

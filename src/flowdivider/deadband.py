@@ -17,7 +17,6 @@ import numpy as np
 from flowdivider import model as m
 from flowdivider.errors import SolverError
 from flowdivider.physics.groove import RE_LAMINAR, BridgeRegime, groove_regime
-from flowdivider.physics.orifice import orifice_flow
 from flowdivider.sizing import size_design
 from flowdivider.steady import (
     SteadyState,
@@ -135,14 +134,11 @@ class SteadyOperatingPoint:
 
 
 def _load_flows(p: np.ndarray, y: np.ndarray, u: np.ndarray) -> tuple[float, float]:
-    """``Q_L1, Q_L2`` [m^3/s] of state ``y``: the model's load law (``model_eval``:
-    ``Cd A_L`` orifice to the back-pressure, plus a cylinder's swept flow), without
-    evaluating the rest of the model."""
-    cd, rho, pcr = p[m.P_CD], p[m.P_RHO], p[m.P_PCR]
-    q1 = orifice_flow(cd * u[m.U_AL1], y[m.S_PL1] - y[m.S_PC1], rho, pcr) \
-        + p[m.P_AC1] * y[m.S_YD1]
-    q2 = orifice_flow(cd * u[m.U_AL2], y[m.S_PL2] - y[m.S_PC2], rho, pcr) \
-        + p[m.P_AC2] * y[m.S_YD2]
+    """``Q_L1, Q_L2`` [m^3/s] of state ``y``: the model's load law
+    (:func:`flowdivider.model.load_flows_at`, part of ``model_eval``: ``Cd A_L`` orifice
+    to the back-pressure, plus a cylinder's swept flow), without evaluating the rest of
+    the model."""
+    q1, q2 = m.load_flows_at(y, p, u)
     return float(q1), float(q2)
 
 
