@@ -148,3 +148,52 @@ def test_a_lazy_result_pickles_compares_and_replaces():
     with pytest.raises(TypeError):  # out stays a required field
         SimulationResult(t=res.t, Y=res.Y, U=res.U, design=res.design,
                          scenario=res.scenario, backend="fast")
+
+
+def test_histories_that_do_not_fit_the_runs_are_refused():
+    """The compiled cores read without bounds checks: every public entry checks the
+    shapes first (a review found a batch of 3 rows for 1 run corrupting the heap)."""
+    from flowdivider.analysis.metrics import metrics_rows
+
+    prep = standard_test().prepare(None, None)
+    res = simulate(None, standard_test(t_end=prep.t_out[-1]))
+    U, OUT = pp.load_flows(prep, res.Y)
+    Y = res.Y
+    for args in ((Y[None].repeat(3, 0), OUT[None], U[None]),  # 3 histories, 1 run
+                 (Y[None, :5], OUT[None, :5], U[None, :5]),  # 5 samples, 851 times
+                 (Y[None, :, :1], OUT[None], U[None])):  # no spool speed column
+        with pytest.raises(ParameterError, match="is needed for 1 runs"):
+            pp.summaries([prep], *args, "fast", [res.stats])
+        with pytest.raises(ParameterError, match="is needed for 1 runs"):
+            pp.verdicts([prep], *args)
+    with pytest.raises(ParameterError, match="one value per time"):
+        projected_drift(np.linspace(0.0, 1.0, 1000), np.ones((1, 3)), 1.0)
+    t = np.linspace(0.0, 1.0, 50)
+    q, s = np.ones((1, 50)), np.full(1, 0.5)
+    with pytest.raises(ParameterError, match="metrics_rows"):
+        metrics_rows(t, q, np.ones((2, 50)), q, s, s, 0.2)
+    with pytest.raises(ParameterError, match="metrics_rows"):
+        metrics_rows(np.linspace(0.0, 1.0, 10_000), q, q, q, s, s, 0.2)
+
+
+@pytest.mark.parametrize("protocol", range(pickle.HIGHEST_PROTOCOL + 1))
+def test_a_lazy_result_pickles_with_every_protocol(protocol):
+    res = simulate()
+    back = pickle.loads(pickle.dumps(res, protocol=protocol))
+    np.testing.assert_array_equal(back.out, res.out)
+
+
+def test_a_result_made_without_init_has_no_out_attribute():
+    blank = object.__new__(SimulationResult)
+    assert not hasattr(blank, "out")
+
+
+def test_finish_keeps_a_given_series():
+    """``finish(..., U_out=(U, out))`` (the series already computed) keeps that ``out``:
+    the keyword of earlier versions still works."""
+    prep = standard_test().prepare(None, None)
+    res = simulate(None, standard_test(t_end=prep.t_out[-1]))
+    U, out = pp.series(prep, res.Y)
+    r = pp.finish(prep, res.Y, "fast", res.stats, None, True, U_out=(U, out))
+    assert r.out is out
+    assert r.metrics["ess_percent"] == res.metrics["ess_percent"]

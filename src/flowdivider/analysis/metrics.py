@@ -435,7 +435,16 @@ def metrics_rows(t: np.ndarray, Q1: np.ndarray, Q2: np.ndarray, QS: np.ndarray,
     (n,) strictly increasing with ``t[0] <= step_time <= t[-1] - t_cum``; ``Q1``,
     ``Q2``, ``QS`` (m, n) finite, C-contiguous, ``QS > 0`` from the step on; ``s1``,
     ``s2`` (m,) the desired shares (Eq. 6).  The same arithmetic
-    (:func:`_metrics_of`), without the checks that cost more than the formulas."""
+    (:func:`_metrics_of`), without the checks that cost more than the formulas; the
+    shapes are checked (the compiled core reads them without bounds checks)."""
+    m = np.shape(Q1)[0] if np.ndim(Q1) == 2 else -1
+    if (np.ndim(t) != 1 or np.size(t) < 3 or m < 1
+            or any(np.shape(a) != (m, np.size(t)) for a in (Q1, Q2, QS))
+            or any(np.shape(a) != (m,) for a in (s1, s2))):
+        raise ParameterError(f"metrics_rows: t {np.shape(t)}, Q1 {np.shape(Q1)}, Q2 "
+                             f"{np.shape(Q2)}, QS {np.shape(QS)}, s1 {np.shape(s1)}, s2 "
+                             f"{np.shape(s2)}; t (n,) with n >= 3, the flows (m, n), the "
+                             "shares (m,) are needed")
     post_len = float(t[-1]) - step_time
     win = min(SS_WINDOW_FRACTION * post_len, SS_WINDOW_MAX)
     return _metrics_of(t, Q1, Q2, QS, s1, s2, step_time, t_cum, band, win, "qs", False)

@@ -150,7 +150,7 @@ def initial_step_trial(y, f0, atol, rtol, span):
 @register_jitable
 def initial_step(y, f0, f1, atol, rtol, h0, d1, span, h_max):
     """Hairer's starting step, second part: ``d2 = ||f(t+h0, y+h0 f0) - f0|| / h0``
-    (``f1`` is the first argument), then ``h = (0.01/max(d1, d2))^(1/4)`` for the
+    (``f1`` is the first argument), then ``h = (0.01/max(d1, d2))^(1/5)`` for the
     error order 4 of the embedded method (exponent :data:`ERR_EXP`), bounded by ``100 h0``,
     the span and ``h_max``."""
     n = y.size
@@ -226,13 +226,14 @@ def solve_stage(E, piv, k, b):
 
 
 @register_jitable
-def solution_and_error(y, y5, K, atol, rtol, ynew):
-    """``ynew = y5 + k_6`` (stiffly accurate) and Hairer's error norm of ``k_6``
-    (``sqrt(mean((k6_i / (atol_i + rtol max(|y_i|, |ynew_i|)))^2))``) [-]."""
+def solution_and_error(y, y_last, K, atol, rtol, ynew):
+    """``ynew = y_last + k_8`` (stiffly accurate: the last stage's argument plus its
+    stage) and Hairer's error norm of ``k_8``, the estimate
+    (``sqrt(mean((k8_i / (atol_i + rtol max(|y_i|, |ynew_i|)))^2))``) [-]."""
     n = y.size
     err = 0.0
     for i in range(n):
-        ynew[i] = y5[i] + K[N_STAGES - 1, i]
+        ynew[i] = y_last[i] + K[N_STAGES - 1, i]
         sk = atol[i] + rtol * max(abs(y[i]), abs(ynew[i]))
         err += (K[N_STAGES - 1, i] / sk) ** 2
     return math.sqrt(err / n)

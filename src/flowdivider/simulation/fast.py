@@ -153,9 +153,9 @@ def _warm_summaries() -> None:
 
     t, q, share = np.linspace(0.0, 1.0, 5), np.ones((1, 5)), np.full(1, 0.5)
     windows = np.array([0, 2, 3, 2, 3, 2], dtype=np.int64)
-    for S in (np.zeros((1, 5, 6)), np.zeros((1, 0, 6))):  # a summary, a verdict
-        sc.summary_core(t, q, q, q, S, q, share, share, windows, 0.75,
-                        np.empty((1, sc.N_COLUMNS)))
+    # one argument type serves a summary and a verdict (its states of shape (m, 0, 6))
+    sc.summary_core(t, q, q, q, np.zeros((1, 5, 6)), q, share, share, windows, 0.75,
+                    np.empty((1, sc.N_COLUMNS)))
 
 
 def _usable_cores() -> int:

@@ -96,13 +96,28 @@ def settled_windows(t: np.ndarray, step_time: float) -> tuple[slice, slice]:
     return pre, slice(int(np.searchsorted(t, end, side="left")), t.size)
 
 
+def _check_shapes(m_runs: int, n: int, Y: np.ndarray, OUT: np.ndarray, UU: np.ndarray
+                  ) -> None:
+    """Refuse histories that do not fit the runs and their grid: the compiled summary
+    core reads them without bounds checks."""
+    from flowdivider.errors import ParameterError
+
+    for name, a, width in (("Y", Y, m.S_V + 1), ("OUT", OUT, max(m.O_QL1, m.O_QL2) + 1),
+                           ("UU", UU, m.U_QS + 1)):
+        if np.ndim(a) != 3 or a.shape[:2] != (m_runs, n) or a.shape[2] < width:
+            raise ParameterError(f"{name} has shape {np.shape(a)}; ({m_runs}, {n}, >= "
+                                 f"{width}) is needed for {m_runs} runs on a grid of {n} "
+                                 "samples")
+
+
 class Rows:
-    """The compiled summary numbers of runs on one grid (:func:`_summary_rows`): the
+    """The compiled summary numbers of runs on one grid (:class:`Rows`): the
     :mod:`~flowdivider.simulation._summary_core` result ``res`` (m, N_COLUMNS), the load
     flows and source flow as C rows ``Q1``, ``Q2``, ``QS`` (m, n), the desired shares
-    ``s1``, ``s2`` (m,) and the windows."""
+    ``s1``, ``s2`` (m,), the windows, and whether the states were averaged (``states``:
+    a verdict's rows have none)."""
 
-    __slots__ = ("Q1", "Q2", "QS", "res", "s1", "s2", "fw", "t_after")
+    __slots__ = ("Q1", "Q2", "QS", "res", "s1", "s2", "fw", "t_after", "states")
 
     def __init__(self, preps: Sequence[Prepared], Y: np.ndarray, OUT: np.ndarray,
                  UU: np.ndarray, states: bool = True) -> None:
@@ -113,6 +128,8 @@ class Rows:
 
         p0 = preps[0]
         t, ts = p0.t_out, p0.step_time
+        _check_shapes(len(preps), t.size, Y, OUT, UU)
+        self.states = bool(states)
         keys = {(p.phi_frac_desired, p.cda_ratio) for p in preps}
         share = {k: desired_shares(*k) for k in keys}
         shares = np.array([share[(p.phi_frac_desired, p.cda_ratio)] for p in preps])
@@ -251,6 +268,14 @@ def _steadiness(preps: Sequence[Prepared], rows: Rows) -> list:
                         (float(t[rows.fw.start]), float(t[-1])), float(t[-1] - ts))
 
 
+def steadiness_rows(preps: Sequence[Prepared], Y: np.ndarray, OUT: np.ndarray,
+                    UU: np.ndarray) -> list:
+    """The steady check (:class:`~flowdivider.simulation.steadiness.Steadiness`) of runs
+    on one grid; only the load flows of ``OUT``, the source flow and the spool speed are
+    read."""
+    return _steadiness(preps, Rows(preps, Y, OUT, UU, states=False))
+
+
 def verdicts(preps: Sequence[Prepared], Y: np.ndarray, OUT: np.ndarray, UU: np.ndarray,
              rows: Rows | None = None) -> list[tuple[bool, bool]]:
     """``(steady, stable)`` of runs on one grid, cheaply (no metrics): the steady check
@@ -325,7 +350,11 @@ def summaries(preps: Sequence[Prepared], Y: np.ndarray, OUT: np.ndarray, UU: np.
     Raises
     ------
     ParameterError
-        When the metrics cannot be computed for a run (a non-finite output).
+        For histories whose shapes do not fit the runs and the grid; for a run with a
+        non-finite sample in what the summary reads (its load flows, source flow, spool
+        speed or averaged states: with metrics, the metrics' own message), which a
+        successful integration never gives (the integrator stops at a non-finite
+        state); when the metrics cannot be computed for a run.
     """
     p0 = preps[0]
     t, ts = p0.t_out, p0.step_time
@@ -333,6 +362,8 @@ def summaries(preps: Sequence[Prepared], Y: np.ndarray, OUT: np.ndarray, UU: np.
            for p in preps[1:]):
         raise ValueError("summaries: the runs must share their output grid and step time")
     rows = Rows(preps, Y, OUT, UU) if rows is None else rows
+    if not rows.states:
+        raise ValueError("summaries: the rows of a verdict (states=False) have no state means")
     _check_rows(preps, rows, OUT, UU, with_metrics)
     initial, final = _settled_rows(rows, "pre"), _settled_rows(rows, "end")
     metrics = _metric_rows(preps, rows, final) if with_metrics else [{} for _ in preps]
@@ -380,6 +411,7 @@ def to_result(prep: Prepared, Y: np.ndarray, out: np.ndarray | LazyOutputs, U: n
 
 def finish(prep: Prepared, Y: np.ndarray, backend: str, stats: dict,
            effects: m.Effects | None, with_metrics: bool = True,
+           U_out: tuple[np.ndarray, np.ndarray] | None = None, *,
            U_loads: tuple[np.ndarray, np.ndarray] | None = None,
            rows: Rows | None = None) -> SimulationResult:
     """Settled values, metrics and the oscillation check for a state history:
@@ -388,9 +420,15 @@ def finish(prep: Prepared, Y: np.ndarray, backend: str, stats: dict,
     The summary reads the inputs and the load flows only (:func:`load_flows`;
     ``U_loads``: them, and ``rows`` their :class:`Rows`, if already computed); the
     result's other outputs are computed when first read
-    (:class:`~flowdivider.simulation.result.LazyOutputs`).
+    (:class:`~flowdivider.simulation.result.LazyOutputs`).  ``U_out``: the ``(U, out)``
+    of :func:`series`, if already computed (the result keeps that ``out``).
     """
-    U, OUT = U_loads if U_loads is not None else load_flows(prep, Y)
+    if U_out is not None:
+        U, OUT = U_out
+        out: np.ndarray | LazyOutputs = OUT
+    else:
+        U, OUT = U_loads if U_loads is not None else load_flows(prep, Y)
+        out = LazyOutputs(Y, prep.p, U)
     s = summaries([prep], Y[None], OUT[None], U[None], backend, [stats], with_metrics,
                   rows)[0]
-    return to_result(prep, Y, LazyOutputs(Y, prep.p, U), U, s, effects)
+    return to_result(prep, Y, out, U, s, effects)

@@ -76,9 +76,7 @@ class LazyOutputs:
     every sample (:func:`flowdivider.simulation._outputs.outputs_series_nb`, ~0.1 ms for
     a standard test, as long as the run's summary).  ``simulate`` reads only the load
     flows for its summary, so it hands :class:`SimulationResult` one of these for
-    ``out``.  Plain arrays, so it pickles."""
-
-    __slots__ = ("Y", "p", "U")
+    ``out``.  Plain arrays, so it pickles (every protocol)."""
 
     def __init__(self, Y: np.ndarray, p: np.ndarray, U: np.ndarray) -> None:
         self.Y, self.p, self.U = Y, p, U
@@ -99,7 +97,10 @@ class _OutputsField:
     def __get__(self, obj: object, objtype: type | None = None) -> np.ndarray:
         if obj is None:  # no default: ``out`` stays a required field
             raise AttributeError("out")
-        v = obj.__dict__[self.key]
+        try:
+            v = obj.__dict__[self.key]
+        except KeyError:  # an instance made without __init__
+            raise AttributeError("out") from None
         if isinstance(v, LazyOutputs):
             v = v()
             obj.__dict__[self.key] = v

@@ -265,7 +265,7 @@ def _stage_functions(rhs, suffix: str, groups: np.ndarray | None, mask: np.ndarr
         """One Rodas5P step from ``(t, w.y)``: the stages into ``w.K``, the solution into
         ``w.ynew``; returns the error norm (inf if ``E`` is singular).
 
-        The stage sums are written out here rather than in helpers: they run six times
+        The stage sums are written out here rather than in helpers: they run eight times
         per step, and a call with array arguments costs reference counting (measured:
         4 % of the kernel's time)."""
         y, f0, ft, ftmp, ytmp, b, K = w.y, w.f0, w.ft, w.ftmp, w.ytmp, w.b, w.K
