@@ -22,8 +22,15 @@ from flowdivider.simulation._jit import source_key, stamp, tag, tagged
 
 __all__ = ["COLUMNS", "interp_at", "metric_core", "trapezoid_integral", "trapezoid_weights"]
 
-#: the columns of :func:`metric_core`'s result, in order
-COLUMNS = ("q_l1ss", "q_l2ss", "qs_ss", "ecu", "vs", "settling_time", "ecudy", "ss_drift")
+#: the columns of :func:`metric_core`'s result, in order: the integrals, means, settling
+#: time and drift, then the paper's ratios formed from them (Eqs. 7, 8, 11, 13, 14), the
+#: desired flows of Eq. 6, the mean source flow over ``t_cum`` and the steady tests as
+#: 1/0 (``settled_early``: the error inside the band over the whole window; ``steady``:
+#: that and a drift of at most half the band)
+COLUMNS = ("q_l1ss", "q_l2ss", "qs_ss", "ecu", "vs", "settling_time", "ecudy", "ss_drift",
+           "ess_percent", "ess_conventional_percent", "ecuss", "ecudy_percent",
+           "ecuss_percent", "q_l1d", "q_l2d", "qs_mean", "flow_ratio", "settled_early",
+           "steady")
 N_COLUMNS = len(COLUMNS)
 
 
@@ -187,6 +194,7 @@ def _build(key: float):
             for i in range(k0, n):
                 ep[1 + i - k0] = q1[i] - q2[i] - (q1ss - q2ss)
             ts, ecudy = _settling(tp, ep, band * qss)
+            drift = _drift(tp, ep, ws, t_end)
             res[r, 0] = q1ss
             res[r, 1] = q2ss
             res[r, 2] = qss
@@ -194,7 +202,23 @@ def _build(key: float):
             res[r, 4] = vs
             res[r, 5] = ts
             res[r, 6] = ecudy
-            res[r, 7] = _drift(tp, ep, ws, t_end)
+            res[r, 7] = drift
+            # the paper's ratios (Sec. 4); Q_s at steady state > 0 is checked by the caller
+            q1d = s1[r] * qss
+            q2d = s2[r] * qss
+            dss = (q1ss - q1d) - (q2ss - q2d)
+            res[r, 8] = (abs(q1ss - q1d) + abs(q2ss - q2d)) / qss * 100.0  # Eq. 8
+            res[r, 9] = (q1ss - q2ss) / qss * 100.0  # Eq. 7
+            res[r, 10] = dss * t_cum  # Eq. 11
+            res[r, 11] = ecudy / vs * 100.0  # Eq. 13
+            res[r, 12] = abs(dss) / qss * 100.0  # Eq. 14
+            res[r, 13] = q1d
+            res[r, 14] = q2d
+            res[r, 15] = vs / t_cum
+            res[r, 16] = q1d / q2d if q2d > 0 else np.inf
+            early = step_time + ts <= t_end - win
+            res[r, 17] = 1.0 if early else 0.0
+            res[r, 18] = 1.0 if (early and drift <= 0.5 * band * qss) else 0.0
 
     @tagged(tag("integral", key), njit(cache=True, nogil=True, error_model="numpy"))
     def trapezoid_integral(t, y, a, b):

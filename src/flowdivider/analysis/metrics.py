@@ -31,11 +31,11 @@ Guo (1988) for the cumulative error, paper Eq. 9.
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass, fields
 
 import numpy as np
 
+from flowdivider.analysis._metrics_core import COLUMNS as METRIC_COLUMNS
 from flowdivider.analysis._metrics_core import N_COLUMNS, metric_core, trapezoid_integral
 from flowdivider.errors import ParameterError
 from flowdivider.steady import desired_flows, desired_shares
@@ -306,37 +306,24 @@ def _metric_arrays(t: np.ndarray, Q1: np.ndarray, Q2: np.ndarray, QS: np.ndarray
     """Eqs. 7-14, settling time and drift of every row, on checked input.
 
     ``s1``, ``s2`` (m,) are the desired shares of ``Q_s`` (Eq. 6); ``win`` the window.
-    The integrals, steady-state means, settling time and drift are the compiled
-    :func:`~flowdivider.analysis._metrics_core.metric_core` (its docstrings give the
-    rules); the ratios of Eqs. 7, 8, 11, 13 and 14 are formed here.
+    The compiled :func:`~flowdivider.analysis._metrics_core.metric_core` computes them
+    all (its docstrings give the rules, its :data:`~flowdivider.analysis._metrics_core.
+    COLUMNS` the order); here they are checked and named.
     """
     m = Q1.shape[0]
     res = np.empty((m, N_COLUMNS))
     metric_core(*(_plain(a) for a in (t, Q1, Q2, QS, s1, s2)), float(step_time),
                 float(t_cum), float(band), float(win), res)
-    if not np.isfinite(res).all():  # the inputs are finite: an overflow
-        raise FloatingPointError("overflow in the metrics' sums")
-    q1ss, q2ss, qss, ecu, vs, ts, ecudy, drift = res.T
+    qss = res[:, _QSS]
     if not np.all(qss > 0):
         r = int(np.flatnonzero(~(qss > 0))[0])
         raise ParameterError(f"{qs_name} = {qss[r]:g} m^3/s at steady state must be > 0")
-    q1d, q2d = s1 * qss, s2 * qss
-    dss = (q1ss - q1d) - (q2ss - q2d)
-    settled_early = step_time + ts <= float(t[-1]) - win
-    return {
-        "ess_percent": (np.abs(q1ss - q1d) + np.abs(q2ss - q2d)) / qss * 100.0,  # Eq. 8
-        "ess_conventional_percent": (q1ss - q2ss) / qss * 100.0,  # Eq. 7
-        "ecu": ecu,  # Eq. 10
-        "ecuss": dss * t_cum,  # Eq. 11
-        "ecudy": ecudy,  # Eq. 12
-        "ecudy_percent": ecudy / vs * 100.0,  # Eq. 13
-        "ecuss_percent": np.abs(dss) / qss * 100.0,  # Eq. 14
-        "settling_time": ts,
-        "q_l1ss": q1ss, "q_l2ss": q2ss, "q_l1d": q1d, "q_l2d": q2d, "qs_ss": qss,
-        "qs_mean": vs / t_cum, "ss_drift": drift, "settled_early": settled_early,
-        "steady": settled_early & (drift <= 0.5 * band * qss),
-        "flow_ratio": np.divide(q1d, q2d, out=np.full(q1d.shape, math.inf), where=q2d > 0),
-    }
+    if not np.isfinite(res[:, :_N_SUMS]).all():  # the inputs are finite: an overflow
+        raise FloatingPointError("overflow in the metrics' sums")
+    a = dict(zip(METRIC_COLUMNS, res.T, strict=True))
+    a["settled_early"] = a["settled_early"] > 0.5
+    a["steady"] = a["steady"] > 0.5
+    return a
 
 
 def _records(a: dict[str, np.ndarray], m: int, **common: float) -> list[StepMetrics]:
@@ -425,6 +412,10 @@ def _metrics_of(t, Q1, Q2, QS, s1, s2, step_time: float, t_cum: float, band: flo
 
 
 _FINITE_KEYS = tuple(k for k in METRIC_KEYS if k != "t_cum")
+#: the metric core's sums, means, settling time and drift (its first columns), finite
+#: for finite flows unless they overflow; and the steady-state source flow's column
+_N_SUMS = METRIC_COLUMNS.index("ss_drift") + 1
+_QSS = METRIC_COLUMNS.index("qs_ss")
 
 
 def metrics_rows(t: np.ndarray, Q1: np.ndarray, Q2: np.ndarray, QS: np.ndarray,
