@@ -197,13 +197,11 @@ def segments(signals: Sequence[Signal], t_end: float, t_start: float = 0.0) -> l
     for a, b in zip(edges[:-1], edges[1:], strict=True):
         inner = sorted(k for k in knots if a < k < b)
         T = np.array([a, *inner, b])
-        U = np.empty((T.size, len(signals)))
-        for j, s in enumerate(signals):
-            U[0, j] = s.right(a)
-            for i, tk in enumerate(inner, start=1):
-                U[i, j] = s.right(tk)
-            U[-1, j] = s.left(b)
-        out.append(Segment(a, b, T, U))
+        # one row per table time, built as lists and converted once
+        rows = [[s.right(a) for s in signals],
+                *([s.right(tk) for s in signals] for tk in inner),
+                [s.left(b) for s in signals]]
+        out.append(Segment(a, b, T, np.array(rows, dtype=float).reshape(T.size, len(signals))))
     return out
 
 
