@@ -47,6 +47,9 @@ METRIC_KEYS: tuple[str, ...] = (
     "ecuss_percent", "settling_time", "t_cum",
 )
 
+#: the paper's test time of Eqs. 10, 11 and 13 [s] (Sec. 4: 0.2 s)
+T_CUM = 0.2
+
 #: default cap on the steady-state window [s]
 SS_WINDOW_MAX = 0.05
 #: default steady-state window as a fraction of the post-step record [-]
@@ -335,7 +338,7 @@ def _records(a: dict[str, np.ndarray], m: int, **common: float) -> list[StepMetr
 # ---- public functions
 
 
-def step_metrics_batch(t, q_l1, q_l2, step_time: float, t_cum: float = 0.2, qs=None,
+def step_metrics_batch(t, q_l1, q_l2, step_time: float, t_cum: float = T_CUM, qs=None,
                        phi_frac=0.5, *, flow_ratio=None, cda_ratio=1.0,
                        band: float = 0.005, ss_window: float | None = None,
                        require_steady: bool = True) -> list[StepMetrics]:
@@ -419,7 +422,7 @@ _QSS = METRIC_COLUMNS.index("qs_ss")
 
 
 def metrics_rows(t: np.ndarray, Q1: np.ndarray, Q2: np.ndarray, QS: np.ndarray,
-                 s1: np.ndarray, s2: np.ndarray, step_time: float, t_cum: float = 0.2,
+                 s1: np.ndarray, s2: np.ndarray, step_time: float, t_cum: float = T_CUM,
                  band: float = 0.005) -> list[StepMetrics]:
     """:func:`step_metrics_batch` (default window, ``require_steady=False``) of records
     that the caller has already checked, as the simulations' post-processing has: ``t``
@@ -441,7 +444,7 @@ def metrics_rows(t: np.ndarray, Q1: np.ndarray, Q2: np.ndarray, QS: np.ndarray,
     return _metrics_of(t, Q1, Q2, QS, s1, s2, step_time, t_cum, band, win, "qs", False)
 
 
-def step_metrics(t, q_l1, q_l2, step_time: float, t_cum: float = 0.2, qs=None,
+def step_metrics(t, q_l1, q_l2, step_time: float, t_cum: float = T_CUM, qs=None,
                  phi_frac: float = 0.5, *, flow_ratio: float | None = None,
                  cda_ratio: float = 1.0, band: float = 0.005,
                  ss_window: float | None = None,
@@ -567,5 +570,5 @@ def pressure_loss(Ps, PL1, PL2):
     return float(out) if out.ndim == 0 else out
 
 
-__all__ = ["METRIC_KEYS", "StepMetrics", "integrate", "metrics_rows", "pressure_loss",
+__all__ = ["METRIC_KEYS", "T_CUM", "StepMetrics", "integrate", "metrics_rows", "pressure_loss",
            "step_metrics", "step_metrics_batch"]

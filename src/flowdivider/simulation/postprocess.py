@@ -236,7 +236,7 @@ def _check_rows(preps: Sequence[Prepared], rows: Rows, OUT: np.ndarray, UU: np.n
     not positive after the step, a record too short for the metrics' ``t_cum``.  With
     metrics, :func:`~flowdivider.analysis.metrics.step_metrics_batch` (which checks
     everything) gives its message."""
-    from flowdivider.analysis.metrics import step_metrics_batch
+    from flowdivider.analysis.metrics import T_CUM, step_metrics_batch
     from flowdivider.errors import ParameterError
     from flowdivider.simulation._summary_core import C_FINITE, C_QSMIN
 
@@ -245,7 +245,7 @@ def _check_rows(preps: Sequence[Prepared], rows: Rows, OUT: np.ndarray, UU: np.n
     good = rows.res[:, C_FINITE].all()
     if with_metrics:
         good = good and rows.res[:, C_QSMIN].min() > 0 and t.size >= 3 \
-            and t[0] <= ts <= t[-1] - 0.2
+            and t[0] <= ts <= t[-1] - T_CUM
     if good:
         return
     if with_metrics:
