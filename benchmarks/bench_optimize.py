@@ -43,7 +43,8 @@ def run(backend: str, budget: int, workers: int | None, keep: Path | None = None
 def reference_per_evaluation(log: Path, n: int) -> float:
     """Median wall time [s] of one serial evaluation on the reference backend, over
     ``n`` designs spread over the fast run's evaluation log (the designs the optimisers
-    actually visited, the failed ones included)."""
+    actually visited, the failed ones included); each design's time the faster of two
+    evaluations (timeit's rule, as for the fast runs: this machine has slow phases)."""
     import json
 
     import numpy as np
@@ -56,9 +57,12 @@ def reference_per_evaluation(log: Path, n: int) -> float:
     times = []
     for i in pick:
         x = np.array(json.loads(lines[i])["x"])
-        t = time.perf_counter()
-        obj.evaluate(x)
-        times.append(time.perf_counter() - t)
+        best = float("inf")
+        for _ in range(2):
+            t = time.perf_counter()
+            obj.evaluate(x)
+            best = min(best, time.perf_counter() - t)
+        times.append(best)
     return float(np.median(times))
 
 
@@ -102,8 +106,12 @@ def main() -> None:
     try:
         run("fast", 20, a.workers)  # load the compiled core outside the timing
         wall, res = run("fast", a.budget, a.workers, keep)
+        walls = [wall] + [run("fast", a.budget, a.workers)[0] for _ in range(2)]
+        wall = min(walls)  # the fastest of three (the same optimisation each time)
+        print("fast runs: " + ", ".join(f"{w:.2f} s" for w in walls), flush=True)
         runs = ", ".join(f"{k} {v.fun:.3g}" for k, v in res.runs.items())
-        rows = [f"| fast (compiled, batch path) | {res.evaluations} | {wall:.1f} s | "
+        rows = [f"| fast (compiled, batch path), fastest of 3 | {res.evaluations} | "
+                f"{wall:.1f} s | "
                 f"{wall / res.evaluations * 1e3:.2f} ms | "
                 f"{res.start_max_abs_lambda:.3g} -> {res.max_abs_lambda:.3g} ({runs}) |"]
         print(rows[-1], flush=True)
@@ -118,7 +126,8 @@ def main() -> None:
             per = reference_per_evaluation(keep, a.sample)
             rwall = per * res.evaluations
             rows.append(f"| scipy reference, serial (median of {a.sample} of the same "
-                        f"designs x {res.evaluations}) | {res.evaluations} | {rwall:.0f} s "
+                        f"designs, each the faster of 2, x {res.evaluations}) | "
+                        f"{res.evaluations} | {rwall:.0f} s "
                         f"| {per * 1e3:.1f} ms | |")
         print(rows[-1], flush=True)
         rows.append(f"| speed-up | | {rwall / wall:.0f}x | | |")
