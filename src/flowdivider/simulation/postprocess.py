@@ -96,13 +96,15 @@ def settled_windows(t: np.ndarray, step_time: float) -> tuple[slice, slice]:
     return pre, slice(int(np.searchsorted(t, end, side="left")), t.size)
 
 
-def _check_shapes(m_runs: int, n: int, Y: np.ndarray, OUT: np.ndarray, UU: np.ndarray
-                  ) -> None:
+def _check_shapes(m_runs: int, n: int, Y: np.ndarray, OUT: np.ndarray, UU: np.ndarray,
+                  states: bool) -> None:
     """Refuse histories that do not fit the runs and their grid: the compiled summary
-    core reads them without bounds checks."""
+    core reads them without bounds checks (``states``: the averaged states are read
+    too, else the spool speed only)."""
     from flowdivider.errors import ParameterError
 
-    for name, a, width in (("Y", Y, m.S_V + 1), ("OUT", OUT, max(m.O_QL1, m.O_QL2) + 1),
+    y_width = max(m.S_V, *_STATE_COLUMNS) + 1 if states else m.S_V + 1
+    for name, a, width in (("Y", Y, y_width), ("OUT", OUT, max(m.O_QL1, m.O_QL2) + 1),
                            ("UU", UU, m.U_QS + 1)):
         if np.ndim(a) != 3 or a.shape[:2] != (m_runs, n) or a.shape[2] < width:
             raise ParameterError(f"{name} has shape {np.shape(a)}; ({m_runs}, {n}, >= "
@@ -111,7 +113,7 @@ def _check_shapes(m_runs: int, n: int, Y: np.ndarray, OUT: np.ndarray, UU: np.nd
 
 
 class Rows:
-    """The compiled summary numbers of runs on one grid (:class:`Rows`): the
+    """The compiled summary numbers of runs on one grid: the
     :mod:`~flowdivider.simulation._summary_core` result ``res`` (m, N_COLUMNS), the load
     flows and source flow as C rows ``Q1``, ``Q2``, ``QS`` (m, n), the desired shares
     ``s1``, ``s2`` (m,), the windows, and whether the states were averaged (``states``:
@@ -128,7 +130,7 @@ class Rows:
 
         p0 = preps[0]
         t, ts = p0.t_out, p0.step_time
-        _check_shapes(len(preps), t.size, Y, OUT, UU)
+        _check_shapes(len(preps), t.size, Y, OUT, UU, states)
         self.states = bool(states)
         keys = {(p.phi_frac_desired, p.cda_ratio) for p in preps}
         share = {k: desired_shares(*k) for k in keys}
@@ -149,12 +151,6 @@ class Rows:
         self.res = np.empty((len(preps), N_COLUMNS))
         summary_core(_plain(t), self.Q1, self.Q2, self.QS, S, V, self.s1, self.s2, windows,
                      float(t[-1] - ts), self.res)
-
-    @property
-    def all_finite(self) -> bool:
-        from flowdivider.simulation._summary_core import C_FINITE
-
-        return bool(self.res[:, C_FINITE].all())
 
 
 def _settled_rows(rows: Rows, which: str) -> list[dict]:
