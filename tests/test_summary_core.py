@@ -197,3 +197,27 @@ def test_finish_keeps_a_given_series():
     r = pp.finish(prep, res.Y, "fast", res.stats, None, True, U_out=(U, out))
     assert r.out is out
     assert r.metrics["ess_percent"] == res.metrics["ess_percent"]
+
+
+@pytest.mark.parametrize("name", ["standard", "rig", "sync"])
+def test_a_summary_steadiness_is_the_public_check(name):
+    """The summary core forms the pointwise Eq. 8 error and its drift itself; they equal
+    the public numpy path (``eq8_error`` -> ``check_steadiness_rows``) on a run's record,
+    so the two copies of Eq. 8 cannot drift apart.  1e-9 relative: sums in another order
+    over ~100 samples of a drift that is itself near 0."""
+    from flowdivider.scenarios import get_scenario
+    from flowdivider.simulation.steadiness import check_steadiness_rows, eq8_error
+    from flowdivider.steady import desired_shares
+
+    res = simulate(None, name)
+    prep = get_scenario(name).prepare(None, None)
+    s1, s2 = desired_shares(prep.phi_frac_desired, prep.cda_ratio)  # Eq. 6's shares
+    e8 = eq8_error(res.QL1, res.QL2, res.Qs, s1, s2)
+    ref = check_steadiness_rows(res.t, e8[None], res.scenario.step_time, res.v[None])[0]
+    got = res.steadiness
+    assert got["at_rest"] == ref.at_rest
+    assert got["v_max"] == pytest.approx(ref.v_max, rel=1e-12)
+    assert got["ess_drift"] == pytest.approx(ref.ess_drift, rel=1e-9, abs=1e-15)
+    assert got["ess_drift_stderr"] == pytest.approx(ref.ess_drift_stderr, rel=1e-9,
+                                                    abs=1e-15)
+    assert list(got["window"]) == list(ref.window) and got["horizon"] == ref.horizon

@@ -156,13 +156,13 @@ def projected_drift(t: np.ndarray, E: np.ndarray, horizon: float
     """
     from flowdivider.simulation._summary_core import drift_rows
 
-    E = np.atleast_2d(np.asarray(E, dtype=float))
-    t = np.asarray(t, dtype=float)
+    E = np.atleast_2d(np.array(E, dtype=float))  # writable C copies: one compiled type
+    t = np.array(t, dtype=float)
     if t.ndim != 1 or E.ndim != 2 or E.shape[1] != t.size or t.size < 3:
         raise ParameterError(f"projected_drift: E has shape {E.shape} and t {t.shape}; "
                              "rows of E need one value per time, at least 3")
     out = np.empty((E.shape[0], 2))
-    drift_rows(np.array(t, dtype=float), np.array(E, dtype=float), float(horizon), out)
+    drift_rows(t, E, float(horizon), out)
     return out[:, 0], out[:, 1]
 
 
