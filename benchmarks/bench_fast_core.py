@@ -51,9 +51,10 @@ def standard_case(design: ValveDesign | None = None, n_out: int = 1001) -> dict:
     d = design or ValveDesign()
     s = sizing.size_design(d)
     p = model.build_params(d, sizing=s)
-    u0 = np.array([d.Qs_nom, 0.5, s.A_L, s.A_L, 0.0, 0.0])
+    u0 = np.array([d.Qs_nom, 0.5, s.A_L, s.A_L, 0.0, 0.0, 0.0, 0.0])
     sig = [inputs.Constant(d.Qs_nom), inputs.Constant(0.5),
            inputs.Step(0.4, s.A_L, s.A_L_step), inputs.Constant(s.A_L),
+           inputs.Constant(0.0), inputs.Constant(0.0),
            inputs.Constant(0.0), inputs.Constant(0.0)]
     return {"y0": steady.static_equilibrium(p, u0), "p": p, "u0": u0,
             "segs": inputs.segments(sig, 1.0), "t_out": np.linspace(0.0, 1.0, n_out)}
@@ -118,14 +119,14 @@ def bench_batch(n: int = 1000, n_out: int = 1001, seed: int = 1) -> dict:
     for d in designs:
         s = sizing.size_design(d)
         p = model.build_params(d, sizing=s)
-        u0 = np.array([d.Qs_nom, 0.5, s.A_L, s.A_L, 0.0, 0.0])
+        u0 = np.array([d.Qs_nom, 0.5, s.A_L, s.A_L, 0.0, 0.0, 0.0, 0.0])
         sig = [inputs.Constant(d.Qs_nom), inputs.Constant(0.5),
                inputs.Step(0.4, s.A_L, s.A_L_step), inputs.Constant(s.A_L),
+               inputs.Constant(0.0), inputs.Constant(0.0),
                inputs.Constant(0.0), inputs.Constant(0.0)]
         z = steady._ideal_guess(p, u0)
         yg = np.zeros(model.N_STATES)
-        yg[model.S_X] = z[0]
-        yg[model.S_PS:model.S_PB2 + 1] = z[1:]
+        steady.equilibrium_state(z / steady.Z_SCALE, yg)
         P.append(p)
         U0.append(u0)
         segs.append(inputs.segments(sig, 1.0))
