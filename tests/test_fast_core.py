@@ -689,8 +689,11 @@ def test_grouped_jacobian_integrates_bitwise_like_the_dense_one():
     very number the column's own difference gives: the same run, step for step."""
     dense = rosenbrock.make_integrator(fast.model_rhs, model.N_STATES, model.N_INPUTS,
                                    model.N_OUTPUTS, key=fast.VALVE_KEY, name="dense model")
+    grouped = rosenbrock.make_integrator(fast.model_rhs, model.N_STATES, model.N_INPUTS,
+                                         model.N_OUTPUTS, key=fast.VALVE_KEY,
+                                         name="grouped model", sparsity=model.JAC_PATTERN)
     s = _standard_setup(ValveDesign())
-    a = rosenbrock.integrate(fast.MODEL_INTEGRATOR, s["y0"], s["p"], s["segs"], s["t_out"],
+    a = rosenbrock.integrate(grouped, s["y0"], s["p"], s["segs"], s["t_out"],
                          atol=fast.DEFAULT_ATOL, jscale=model.STATE_SCALE)
     b = rosenbrock.integrate(dense, s["y0"], s["p"], s["segs"], s["t_out"],
                          atol=fast.DEFAULT_ATOL, jscale=model.STATE_SCALE)

@@ -5,7 +5,12 @@ from __future__ import annotations
 import numpy as np
 from numba.extending import register_jitable
 
-from flowdivider.physics.smooth import smooth_ramp, smooth_step
+from flowdivider.physics.smooth import (
+    smooth_ramp,
+    smooth_ramp_slope,
+    smooth_step,
+    smooth_step_slope,
+)
 
 
 @register_jitable
@@ -51,6 +56,12 @@ def stribeck_level(v, F_c, F_s, v_s):
 
 
 @register_jitable
+def stribeck_level_slope(v, F_c, F_s, v_s):
+    """``d stribeck_level / dv = -2 v / v_s^2 (F_s - F_c) exp(-(v/v_s)^2)`` [N s/m]."""
+    return -2.0 * v / (v_s * v_s) * (F_s - F_c) * np.exp(-((v / v_s) ** 2))
+
+
+@register_jitable
 def lugre_bristle_rate(v, z, g, sigma0, v_eps):
     r"""Bristle deflection rate of the LuGre friction model [m/s].
 
@@ -71,6 +82,23 @@ def lugre_bristle_rate(v, z, g, sigma0, v_eps):
     """
     abs_v = np.sqrt(v * v + v_eps * v_eps) - v_eps
     return v - sigma0 * abs_v * z / g
+
+
+@register_jitable
+def lugre_bristle_rate_slopes(v, z, g, dg, sigma0, v_eps):
+    r"""Partial derivatives ``(d zdot/dv [-], d zdot/dz [1/s])`` of
+    :func:`lugre_bristle_rate`, given the Stribeck level ``g`` and its slope ``dg =
+    dg/dv`` (:func:`stribeck_level_slope`):
+
+    .. math::
+        rac{\partial \dot z}{\partial v} = 1 - \sigma_0 z
+            rac{(v/\sqrt{v^2+\epsilon^2})\, g - |v|_\epsilon\, g'}{g^2}, \qquad
+        rac{\partial \dot z}{\partial z} = -\sigma_0 rac{|v|_\epsilon}{g}
+    """
+    r = np.sqrt(v * v + v_eps * v_eps)
+    abs_v = r - v_eps
+    return (1.0 - sigma0 * z * ((v / r) * g - abs_v * dg) / (g * g),
+            -sigma0 * abs_v / g)
 
 
 @register_jitable
@@ -107,6 +135,15 @@ def stop_force(x, v, x_stop, k_stop, c_stop, eps):
 
 
 @register_jitable
+def stop_force_slopes(x, v, x_stop, k_stop, c_stop, eps):
+    """Partial derivatives ``(dF/dx [N/m], dF/dv [N s/m])`` of :func:`stop_force`."""
+    dpen = smooth_ramp_slope(x - x_stop, eps) + smooth_ramp_slope(-x - x_stop, eps)
+    dcontact = smooth_step_slope(x - x_stop, eps) - smooth_step_slope(-x - x_stop, eps)
+    contact = smooth_step(x - x_stop, eps) + smooth_step(-x - x_stop, eps)
+    return -k_stop * dpen - c_stop * v * dcontact, -c_stop * contact
+
+
+@register_jitable
 def cylinder_friction(yd, B, F_c, v_c):
     r"""Friction of a cylinder's piston and rod seals, viscous plus regularised Coulomb.
 
@@ -133,3 +170,10 @@ def cylinder_friction(yd, B, F_c, v_c):
         Friction force [N], opposing ``yd``.
     """
     return B * yd + F_c * np.tanh(yd / v_c)
+
+
+@register_jitable
+def cylinder_friction_slope(yd, B, F_c, v_c):
+    """``d cylinder_friction / d yd = B + F_c (1 - tanh^2(yd/v_c)) / v_c`` [N s/m]."""
+    th = np.tanh(yd / v_c)
+    return B + F_c * (1.0 - th * th) / v_c

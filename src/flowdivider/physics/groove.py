@@ -72,6 +72,22 @@ def resistive_flow(dp, R, k):
     return 2.0 * dp / (R + np.sqrt(R * R + 4.0 * k * np.abs(dp)))
 
 
+@register_jitable
+def resistive_flow_slope(dp, R, k):
+    r"""``d resistive_flow / d dp`` [m^3/(s Pa)], the derivative of :func:`resistive_flow`:
+
+    .. math::
+        rac{\partial Q}{\partial \Delta p} = rac{2}{R + S}
+            - rac{4 k |\Delta p|}{(R + S)^2 S}, \quad S = \sqrt{R^2 + 4 k |\Delta p|}
+
+    (``1/R`` at ``dp = 0`` or ``k = 0``; equal to ``1 / (R + 2 k |Q|)``, the inverse of
+    ``d(dp)/dQ``).
+    """
+    S = np.sqrt(R * R + 4.0 * k * np.abs(dp))
+    RS = R + S
+    return 2.0 / RS - 4.0 * k * np.abs(dp) / (RS * RS * S)
+
+
 def groove_reynolds(Q, b, h_g, rho, mu):
     r"""Reynolds number of the flow in a rectangular groove [-].
 

@@ -26,3 +26,16 @@ def smooth_ramp(z, eps):
 def smooth_step(z, eps):
     """``0.5 (1 + tanh(z/eps))``: the unit step smoothed over ``eps``."""
     return 0.5 * (1.0 + np.tanh(z / eps))
+
+
+@register_jitable
+def smooth_ramp_slope(z, eps):
+    """``d smooth_ramp / dz = 0.5 (1 + z / sqrt(z^2 + eps^2))`` [-]."""
+    return 0.5 * (1.0 + z / np.sqrt(z * z + eps * eps))
+
+
+@register_jitable
+def smooth_step_slope(z, eps):
+    """``d smooth_step / dz = 0.5 (1 - tanh^2(z/eps)) / eps`` [1/unit of z]."""
+    th = np.tanh(z / eps)
+    return 0.5 * (1.0 - th * th) / eps

@@ -65,9 +65,10 @@ def combine_keys(*keys: float) -> float:
 
 def model_sources() -> list[Path]:
     """The files whose code the valve kernels inline besides the integrator's own:
-    ``model.py``, ``physics/*.py`` and ``steady.py`` (the ideal guess and the one
-    equilibrium residual)."""
-    return [_PKG / "model.py", *sorted((_PKG / "physics").glob("*.py")), _PKG / "steady.py"]
+    ``model.py``, ``model_jacobian.py``, ``physics/*.py`` and ``steady.py`` (the ideal
+    guess and the one equilibrium residual)."""
+    return [_PKG / "model.py", _PKG / "model_jacobian.py",
+            *sorted((_PKG / "physics").glob("*.py")), _PKG / "steady.py"]
 
 
 def core_sources() -> list[Path]:

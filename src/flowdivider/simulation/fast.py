@@ -32,7 +32,6 @@ from numba.extending import register_jitable
 
 from flowdivider.errors import ParameterError
 from flowdivider.model import (
-    JAC_PATTERN,
     N_INPUTS,
     N_OUTPUTS,
     N_PARAMS,
@@ -41,6 +40,7 @@ from flowdivider.model import (
     check_params,
     model_eval,
 )
+from flowdivider.model_jacobian import model_jacobian
 from flowdivider.scenarios.signals import Segment
 from flowdivider.simulation._jit import (
     COLD_CACHE_HOOKS,
@@ -109,9 +109,16 @@ def model_rhs(t, y, p, u, out, dy):
     model_eval(y, p, u, dy, out)
 
 
-#: the compiled Rodas5P integrator of the valve model
+@register_jitable
+def model_jac(t, y, p, u, out, J):
+    """The valve model's analytic Jacobian in the integrator's form ``jac(t, y, p, u,
+    out, J)`` (:func:`flowdivider.model_jacobian.model_jacobian`)."""
+    model_jacobian(y, p, u, J)
+
+
+#: the compiled Rodas5P integrator of the valve model, with its analytic Jacobian
 MODEL_INTEGRATOR = make_integrator(model_rhs, N_STATES, N_INPUTS, N_OUTPUTS, key=VALVE_KEY,
-                                   name="flowdivider model", sparsity=JAC_PATTERN)
+                                   name="flowdivider model", jac=model_jac)
 
 
 # ---------------------------------------------------------------- a cold cache, in parallel

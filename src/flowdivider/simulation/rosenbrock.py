@@ -176,15 +176,24 @@ def column_groups(pattern: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return G, P.astype(np.uint8)
 
 
-def _stage_functions(rhs, suffix: str, groups: np.ndarray | None, mask: np.ndarray | None):
+@register_jitable
+def _no_jacobian(t, y, p, u, out, J):
+    """Placeholder for an integrator without an analytic Jacobian (never called)."""
+
+
+def _stage_functions(rhs, suffix: str, groups: np.ndarray | None, mask: np.ndarray | None,
+                     jac=None):
     """The compiled pieces that call ``rhs``: segment start, Jacobian, one step.
 
-    One factory for the three closures (each under 50 lines): they share ``rhs`` and
-    the name suffix, and numba needs them as closures over ``rhs``.
+    One factory for the three closures (each under 50 lines): they share ``rhs`` (and
+    ``jac``) and the name suffix, and numba needs them as closures over ``rhs``.
 
     Each unpacks the :data:`Work` fields it uses into locals first: the loops then
     index plain arrays (no reference counting of tuple members inside them)."""
     jit = tagged(suffix, register_jitable)
+    analytic = jac is not None
+    if not analytic:
+        jac = _no_jacobian
     dense = groups is None
     if dense:  # placeholders numba can type (never read)
         groups, mask = np.zeros((1, 1), dtype=np.int64), np.zeros((1, 1), dtype=np.uint8)
@@ -208,8 +217,8 @@ def _stage_functions(rhs, suffix: str, groups: np.ndarray | None, mask: np.ndarr
 
     @jit
     def jacobian(t, t0, tstop, T, U, p, w, o, ramp, info):
-        """``w.J`` by forward differences and ``w.ft = df/dt`` (0 unless ``ramp``);
-        leaves ``w.u`` at the inputs at ``t``."""
+        """``w.J`` (from ``jac``, or by forward differences) and ``w.ft = df/dt`` (0
+        unless ``ramp``); leaves ``w.u`` at the inputs at ``t``."""
         y, f0, ft, ftmp, ytmp, J, u, out = w.y, w.f0, w.ft, w.ftmp, w.ytmp, w.J, w.u, w.out
         jscale = o.jscale
         n = y.size
@@ -225,6 +234,10 @@ def _stage_functions(rhs, suffix: str, groups: np.ndarray | None, mask: np.ndarr
             interp_inputs(t, T, U, u)
         else:
             fill(ft, 0.0)
+        if analytic:
+            jac(t, y, p, u, out, J)
+            info[I_NJAC] += 1
+            return
         if dense:  # one forward difference per state
             for j in range(n):
                 yj = y[j]
@@ -441,7 +454,7 @@ class Integrator:
 def make_integrator(rhs, n_states: int, n_inputs: int, n_out: int = 1, *,
                     time_dependent: bool = False, cache: bool = True,
                     key: float = 0.0, name: str = "",
-                    sparsity: np.ndarray | None = None) -> Integrator:
+                    sparsity: np.ndarray | None = None, jac=None) -> Integrator:
     """Compile a Rodas5P integrator for ``rhs`` (see the module docstring for the method).
 
     Parameters
@@ -470,6 +483,12 @@ def make_integrator(rhs, n_states: int, n_inputs: int, n_out: int = 1, *,
         perturbs whole groups of structurally independent columns at once
         (:func:`column_groups`): the same matrix for fewer ``rhs`` calls (and the
         integrator's ``n_states`` is then fixed).  Default: dense, one call per state.
+    jac : register_jitable function, optional
+        ``jac(t, y, p, u, out, J)``: fill ``J`` (n_states, n_states) with the exact
+        ``d rhs / d y`` (every entry).  It replaces the finite differences (``sparsity``
+        is then unused); ``df/dt`` stays a forward difference where the inputs ramp.
+        Rosenbrock methods are derived for the exact Jacobian, so this is the method as
+        designed, not an approximation of it.
     """
     n_out = max(int(n_out), 1)
     n = int(n_states)
@@ -480,8 +499,10 @@ def make_integrator(rhs, n_states: int, n_inputs: int, n_out: int = 1, *,
             raise ValueError(f"sparsity must be ({n}, {n}), got {mask.shape}")
     full_key = combine_keys(float(key), CORE_KEY)
     suffix = tag(getattr(rhs, "__module__", ""), getattr(rhs, "__qualname__", repr(rhs)),
-                 full_key, None if mask is None else mask.tobytes())
-    start, jacobian, step = _stage_functions(rhs, suffix, groups, mask)
+                 full_key, None if mask is None else mask.tobytes(),
+                 None if jac is None else (getattr(jac, "__module__", ""),
+                                           getattr(jac, "__qualname__", repr(jac))))
+    start, jacobian, step = _stage_functions(rhs, suffix, groups, mask, jac)
     segment = _segment_function(rhs, suffix, start, jacobian, step)
     kernel = _kernel(suffix, segment, n_out, full_key, cache)
     return Integrator(kernel, int(n_states), int(n_inputs), bool(time_dependent),
