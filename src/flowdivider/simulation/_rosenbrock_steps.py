@@ -263,10 +263,9 @@ def controller(h, err, first, reject, hold, errold):
 
 
 @register_jitable
-def dense(y, ynew, K, s, out):
-    """The continuous output of order 4 at ``s = (t - t_n)/h`` in [0, 1] (:data:`H`)."""
-    s1 = 1.0 - s
-    for i in range(y.size):
+def dense_coefficients(K, D0, D1, D2):
+    """The step's dense-output coefficients ``D_r = sum_j H[r, j] k_j`` (:data:`H`)."""
+    for i in range(D0.size):
         d0 = 0.0
         d1 = 0.0
         d2 = 0.0
@@ -274,16 +273,41 @@ def dense(y, ynew, K, s, out):
             d0 += H[0, j] * K[j, i]
             d1 += H[1, j] * K[j, i]
             d2 += H[2, j] * K[j, i]
-        out[i] = y[i] * s1 + s * (ynew[i] + s1 * (d0 + s * (d1 + s * d2)))
+        D0[i] = d0
+        D1[i] = d1
+        D2[i] = d2
 
 
 @register_jitable
-def dense_rows(t_out, io, t, h, tn, y, ynew, K, Yo):
+def dense_at(y, ynew, D0, D1, D2, s, out):
+    """``y(s) = (1 - s) y + s (y_new + (1 - s) (D_0 + s (D_1 + s D_2)))`` at ``s`` in [0, 1]."""
+    s1 = 1.0 - s
+    for i in range(y.size):
+        out[i] = y[i] * s1 + s * (ynew[i] + s1 * (D0[i] + s * (D1[i] + s * D2[i])))
+
+
+@register_jitable
+def dense(y, ynew, K, s, out):
+    """The continuous output of order 4 at ``s = (t - t_n)/h`` in [0, 1] (:data:`H`)."""
+    n = y.size
+    D = np.empty((3, n))
+    dense_coefficients(K, D[0], D[1], D[2])
+    dense_at(y, ynew, D[0], D[1], D[2], s, out)
+
+
+@register_jitable
+def dense_rows(t_out, io, t, h, tn, y, ynew, K, Yo, D0, D1, D2):
     """Dense output rows for the outputs ``t_out[io:]`` up to ``tn`` of the step
-    ``[t, t + h]``; returns the next output index."""
+    ``[t, t + h]``; returns the next output index.  The coefficients are formed once per
+    step (into the work vectors ``D0, D1, D2``), only if an output falls in it: the
+    standard test writes about ten rows a step, and forming them per row had cost a
+    seventh of the kernel."""
+    if io >= t_out.size or t_out[io] > tn:
+        return io
+    dense_coefficients(K, D0, D1, D2)
     while io < t_out.size and t_out[io] <= tn:
         s = min(max((t_out[io] - t) / h, 0.0), 1.0)
-        dense(y, ynew, K, s, Yo[io])
+        dense_at(y, ynew, D0, D1, D2, s, Yo[io])
         io += 1
     return io
 

@@ -367,7 +367,8 @@ def _segment_function(rhs, suffix: str, start, jacobian, step):
             reject = False
             info[I_NACC] += 1
             tn = tstop if hit else t + h
-            io = dense_rows(t_out, io, t, h, tn, y, ynew, K, Yo)
+            # the stage buffers are free once the step is accepted: the coefficients
+            io = dense_rows(t_out, io, t, h, tn, y, ynew, K, Yo, w.b, w.ftmp, w.ytmp)
             copy_to(ynew, y)
             t = tn
             interp_inputs(t, T, U, u)
