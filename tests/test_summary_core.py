@@ -27,9 +27,23 @@ from flowdivider.simulation.steadiness import projected_drift
 
 
 def _core(t, Q1, Q2, QS, S, V, s1, s2, windows, horizon):
-    res = np.empty((Q1.shape[0], sc.N_COLUMNS))
-    sc.summary_core(t, Q1, Q2, QS, S, V, s1, s2, np.asarray(windows, dtype=np.int64),
-                    float(horizon), res)
+    """The core on histories laid out as a simulation's (outputs, inputs, states
+    arrays, in the model's columns), built from the separate quantities; ``S`` of
+    shape (m, 0, 6) skips the states (a verdict)."""
+    mr, n = Q1.shape
+    OUT = np.full((mr, n, m.N_OUTPUTS), np.nan)  # the columns the core must not read
+    OUT[:, :, m.O_QL1], OUT[:, :, m.O_QL2] = Q1, Q2
+    UU = np.full((mr, n, m.N_INPUTS), np.nan)
+    UU[:, :, m.U_QS] = QS
+    Y = np.full((mr, n, m.N_STATES), np.nan)
+    Y[:, :, m.S_V] = V
+    states = S.shape[1] == n
+    if states:
+        Y[:, :, pp._STATE_COLUMNS] = S
+    res = np.empty((mr, sc.N_COLUMNS))
+    sc.summary_core(t, sc.readonly_c(OUT), sc.readonly_c(UU), sc.readonly_c(Y),
+                    pp._CORE_COLUMNS, s1, s2, np.asarray(windows, dtype=np.int64),
+                    float(horizon), states, res)
     return dict(zip(sc.COLUMNS, res.T, strict=True))
 
 
@@ -221,3 +235,19 @@ def test_a_summary_steadiness_is_the_public_check(name):
     assert got["ess_drift_stderr"] == pytest.approx(ref.ess_drift_stderr, rel=1e-9,
                                                     abs=1e-15)
     assert list(got["window"]) == list(ref.window) and got["horizon"] == ref.horizon
+
+
+def test_a_verdict_reads_only_its_columns_in_place():
+    """The core reads the histories where they lie: every column it does not need is
+    NaN here (see ``_core``), so a read of one would clear the finite flag.  A verdict
+    (no states) leaves the state columns unread too (their means NaN, the flag set),
+    and gives the same steadiness numbers as the full summary."""
+    rng = np.random.default_rng(5)
+    t, Q1, Q2, QS, S, V, s = _random_runs(rng)
+    w = (20, 60, 150, 170, 100, 50)
+    full = _core(t, Q1, Q2, QS, S, V, s, s, w, 1.0)
+    verdict = _core(t, Q1, Q2, QS, np.empty((3, 0, 6)), V, s, s, w, 1.0)
+    assert full["finite"].tolist() == verdict["finite"].tolist() == [1.0, 1.0, 1.0]
+    assert np.all(np.isnan(verdict["end_Ps"])) and np.all(np.isfinite(full["end_Ps"]))
+    for k in ("ess_drift", "ess_drift_stderr", "v_max", "tail_ptp", "end_QL1", "pre_Qs"):
+        assert np.array_equal(full[k], verdict[k])

@@ -26,7 +26,8 @@ from numba.extending import register_jitable
 
 from flowdivider.simulation._jit import source_key, stamp, tag, tagged
 
-__all__ = ["COLUMNS", "MEANS", "N_COLUMNS", "STATE_COLUMNS", "drift_rows", "summary_core"]
+__all__ = ["COLUMNS", "MEANS", "N_COLUMNS", "STATE_COLUMNS", "drift_rows", "readonly_c",
+           "summary_core"]
 
 #: the quantities averaged over a settled window, in the order of the result's columns:
 #: the two load flows, the states of :data:`STATE_COLUMNS` and ``Q_s``
@@ -74,13 +75,29 @@ def _drift_se(t, e, lo, hi, horizon):
     return abs(slope) * horizon, se * horizon
 
 
+def readonly_c(a: np.ndarray) -> np.ndarray:
+    """``a`` as a read-only C-contiguous float64 array (a copy only if it is not C
+    float64): the one argument type of :func:`summary_core`'s histories, so that one
+    compiled (and cached) specialisation serves every caller."""
+    if not (a.dtype == np.float64 and a.flags.c_contiguous):
+        a = np.ascontiguousarray(a, dtype=np.float64)
+    if a.flags.writeable:
+        a = a.view()
+        a.flags.writeable = False
+    return a
+
+
 def _build(key: float):
     @tagged(tag("summary", key), njit(cache=True, nogil=True, error_model="numpy"))
-    def summary_core(t, Q1, Q2, QS, S, V, s1, s2, windows, horizon, res):  # pragma: no cover
-        """Fill ``res`` (m, N_COLUMNS) for the runs ``Q1``, ``Q2``, ``QS`` and the spool
-        speed ``V`` (m, n) with the states ``S`` (m, n, 6: :data:`STATE_COLUMNS`) on
-        the times ``t`` (n,).  ``S`` of shape (m, 0, 6) skips the states (their means
-        are NaN: a continuation check reads none).
+    def summary_core(t, OUT, UU, Y, cols, s1, s2, windows, horizon, states,
+                     res):  # pragma: no cover - compiled
+        """Fill ``res`` (m, N_COLUMNS) for the runs whose load flows are the columns
+        ``cols[0], cols[1]`` of ``OUT`` (m, n, k), whose ``Q_s`` is column ``cols[2]`` of
+        ``UU`` (m, n, k'), and whose spool speed and :data:`STATE_COLUMNS` are the
+        columns ``cols[3]`` and ``cols[4:10]`` of ``Y`` (m, n, k''), on the times ``t``
+        (n,).  The histories are read where they lie (no column is copied out first:
+        that had been a fifth of a batch's time).  ``states`` False skips the states
+        (their means are NaN: a continuation check reads none).
 
         ``windows`` (int, 6): the settled windows ``pre0, pre1, end0`` (the end window
         runs to the last sample), the final window's start ``fw0``, the oscillation
@@ -91,19 +108,19 @@ def _build(key: float):
         n = t.size
         pre0, pre1, end0, fw0, tail0, k_step = (windows[0], windows[1], windows[2],
                                                 windows[3], windows[4], windows[5])
+        c1, c2, cs, cv = cols[0], cols[1], cols[2], cols[3]
         e8 = np.empty(n - fw0)
-        for r in range(Q1.shape[0]):
-            q1, q2, qs, s, v = Q1[r], Q2[r], QS[r], S[r], V[r]
-            states = s.shape[0] == n
+        for r in range(OUT.shape[0]):
+            q1, q2, qs, y = OUT[r, :, c1], OUT[r, :, c2], UU[r, :, cs], Y[r]
             finite = True
             for i in range(n):
                 if not (math.isfinite(q1[i]) and math.isfinite(q2[i])
-                        and math.isfinite(qs[i]) and math.isfinite(v[i])):
+                        and math.isfinite(qs[i]) and math.isfinite(y[i, cv])):
                     finite = False
             if states:
                 for i in range(n):
                     for j in range(6):
-                        if not math.isfinite(s[i, j]):
+                        if not math.isfinite(y[i, cols[4 + j]]):
                             finite = False
             for c in range(2):
                 lo, hi = (pre0, pre1) if c == 0 else (end0, n)
@@ -115,7 +132,7 @@ def _build(key: float):
                 if states:
                     for i in range(lo, hi):
                         for j in range(6):
-                            acc[2 + j] += s[i, j]
+                            acc[2 + j] += y[i, cols[4 + j]]
                 else:
                     for j in range(6):
                         acc[2 + j] = np.nan
@@ -125,7 +142,7 @@ def _build(key: float):
             for i in range(fw0, n):  # the steady check over the final window
                 e8[i - fw0] = (abs(q1[i] - s1[r] * qs[i])
                                + abs(q2[i] - s2[r] * qs[i])) / qs[i] * 100.0
-                a = abs(v[i])
+                a = abs(y[i, cv])
                 vmax = a if (a > vmax or a != a) else vmax  # NaN propagates
             drift, se = _drift_se(t, e8, fw0, n, horizon)
             lo_e = math.inf
@@ -161,7 +178,7 @@ def _build(key: float):
     return summary_core, drift_rows
 
 
-#: ``summary_core(t, Q1, Q2, QS, S, V, s1, s2, windows, horizon, res)`` and
+#: ``summary_core(t, OUT, UU, Y, cols, s1, s2, windows, horizon, states, res)`` and
 #: ``drift_rows(t, E, horizon, out)``, compiled
 summary_core, drift_rows = _build(source_key([Path(__file__).resolve(),
                                                Path(__file__).resolve().parent / "_jit.py"]))

@@ -157,11 +157,13 @@ def _warm_summaries() -> None:
     """Compile (or load) the summary core (:mod:`flowdivider.simulation._summary_core`)
     with the argument types of every summary and verdict."""
     from flowdivider.simulation import _summary_core as sc
+    from flowdivider.simulation.postprocess import _CORE_COLUMNS
 
-    t, q, share = np.linspace(0.0, 1.0, 5), np.ones((1, 5)), np.full(1, 0.5)
+    t, share = np.linspace(0.0, 1.0, 5), np.full(1, 0.5)
+    h = sc.readonly_c(np.ones((1, 5, N_STATES)))
     windows = np.array([0, 2, 3, 2, 3, 2], dtype=np.int64)
-    # one argument type serves a summary and a verdict (its states of shape (m, 0, 6))
-    sc.summary_core(t, q, q, q, np.zeros((1, 5, 6)), q, share, share, windows, 0.75,
+    # one argument type serves a summary and a verdict (states False)
+    sc.summary_core(t, h, h, h, _CORE_COLUMNS, share, share, windows, 0.75, True,
                     np.empty((1, sc.N_COLUMNS)))
 
 

@@ -112,19 +112,26 @@ def _check_shapes(m_runs: int, n: int, Y: np.ndarray, OUT: np.ndarray, UU: np.nd
                                  "samples")
 
 
+#: the history columns the summary core reads (``_summary_core.summary_core``'s
+#: ``cols``): the load flows in the outputs, Q_s in the inputs, the spool speed and the
+#: averaged states in the states
+_CORE_COLUMNS = np.array([m.O_QL1, m.O_QL2, m.U_QS, m.S_V, *_STATE_COLUMNS], dtype=np.int64)
+
+
 class Rows:
     """The compiled summary numbers of runs on one grid: the
-    :mod:`~flowdivider.simulation._summary_core` result ``res`` (m, N_COLUMNS), the load
-    flows and source flow as C rows ``Q1``, ``Q2``, ``QS`` (m, n), the desired shares
-    ``s1``, ``s2`` (m,), the windows, and whether the states were averaged (``states``:
-    a verdict's rows have none)."""
+    :mod:`~flowdivider.simulation._summary_core` result ``res`` (m, N_COLUMNS), the
+    desired shares ``s1``, ``s2`` (m,), the windows, and whether the states were
+    averaged (``states``: a verdict's rows have none).  The load flows and source flow
+    as C rows ``Q1``, ``Q2``, ``QS`` (m, n) are copied out of the histories only when
+    read (the metrics and the oscillation detector read them; a verdict does not)."""
 
-    __slots__ = ("Q1", "Q2", "QS", "res", "s1", "s2", "fw", "t_after", "states")
+    __slots__ = ("_OUT", "_UU", "_q", "res", "s1", "s2", "fw", "t_after", "states")
 
     def __init__(self, preps: Sequence[Prepared], Y: np.ndarray, OUT: np.ndarray,
                  UU: np.ndarray, states: bool = True) -> None:
         from flowdivider.analysis.metrics import _plain
-        from flowdivider.simulation._summary_core import N_COLUMNS, summary_core
+        from flowdivider.simulation._summary_core import N_COLUMNS, readonly_c, summary_core
         from flowdivider.simulation.steadiness import final_window
         from flowdivider.steady import desired_shares
 
@@ -142,15 +149,29 @@ class Rows:
         tail0, k_step = np.searchsorted(t, (self.t_after, ts), side="left")
         windows = np.array([pre.start, pre.stop, end.start, self.fw.start, tail0, k_step],
                            dtype=np.int64)
-        self.Q1 = np.ascontiguousarray(OUT[:, :, m.O_QL1])
-        self.Q2 = np.ascontiguousarray(OUT[:, :, m.O_QL2])
-        self.QS = np.ascontiguousarray(UU[:, :, m.U_QS])
-        # the states averaged (a new C array, fancy indexing); none for a verdict
-        S = Y[:, :, _STATE_COLUMNS] if states else np.empty((len(preps), 0, 6))
-        V = np.ascontiguousarray(Y[:, :, m.S_V])
+        self._OUT, self._UU, self._q = readonly_c(OUT), readonly_c(UU), None
         self.res = np.empty((len(preps), N_COLUMNS))
-        summary_core(_plain(t), self.Q1, self.Q2, self.QS, S, V, self.s1, self.s2, windows,
-                     float(t[-1] - ts), self.res)
+        summary_core(_plain(t), self._OUT, self._UU, readonly_c(Y), _CORE_COLUMNS, self.s1,
+                     self.s2, windows, float(t[-1] - ts), self.states, self.res)
+
+    def _flows(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        if self._q is None:
+            self._q = (np.ascontiguousarray(self._OUT[:, :, m.O_QL1]),
+                       np.ascontiguousarray(self._OUT[:, :, m.O_QL2]),
+                       np.ascontiguousarray(self._UU[:, :, m.U_QS]))
+        return self._q
+
+    @property
+    def Q1(self) -> np.ndarray:
+        return self._flows()[0]
+
+    @property
+    def Q2(self) -> np.ndarray:
+        return self._flows()[1]
+
+    @property
+    def QS(self) -> np.ndarray:
+        return self._flows()[2]
 
 
 def _settled_rows(rows: Rows, which: str) -> list[dict]:
