@@ -302,3 +302,13 @@ def test_static_solve_with_the_spool_held_in_place():
     out = m.outputs(y, p, u)
     assert out[m.O_QL1] + out[m.O_QL2] == pytest.approx(d.Qs_nom, rel=1e-8)
     assert out[m.O_QL1] > out[m.O_QL2]  # x > 0 opens variable orifice 1
+
+
+@given(st.floats(0.0, 1.0), st.floats(0.1, 10.0))
+def test_eq6_of_one_angle_is_the_array_formula(f, k):
+    """``ideal_flow_ratio`` of a float takes a scalar path (the optimiser's stability
+    objective calls it per design): the same number as the array formula, the ends
+    included (inf at 0, 0 at 1)."""
+    from flowdivider.steady import ideal_flow_ratio
+
+    assert ideal_flow_ratio(f, k) == ideal_flow_ratio(np.array([f]), k)[0]

@@ -427,10 +427,10 @@ def model_eval(y, p, u, dy, out):
     Ae1 = p[P_AE1]
     Ae2 = p[P_AE2]
     Fhyd = Ae1 * Pb1 - Ae2 * Pb2
-    Fflow = p[P_ON_FLOW] * (
-        flow_force(cd, p[P_CV], p[P_JET], Av2, Pa2 - PL2)
-        - flow_force(cd, p[P_CV], p[P_JET], Av1, Pa1 - PL1)
-    )
+    # flow_force is 2 Cd Cv cos(theta) A dp: its coefficient once (the same products in
+    # the same order, so the same numbers), not a cosine per orifice
+    kf = flow_force(cd, p[P_CV], p[P_JET], 1.0, 1.0)
+    Fflow = p[P_ON_FLOW] * (kf * Av2 * (Pa2 - PL2) - kf * Av1 * (Pa1 - PL1))
     # LuGre friction (Canudas de Wit et al. 1995): bristle state z, Stribeck level g
     # of the lands plus the shaft's seal glands
     fseal = p[P_FSEAL]

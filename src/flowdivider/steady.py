@@ -66,6 +66,8 @@ def ideal_flow_ratio(phi_frac, cda_ratio: float = 1.0):
         ``Q_L1/Q_L2`` [-] (``inf`` at ``phi_frac = 0``).
     """
     k = positive("cda_ratio", cda_ratio)
+    if type(phi_frac) is float and 0.0 < phi_frac <= 1.0:  # one angle: the same roots
+        return k * (math.sqrt(1.0 - phi_frac) / math.sqrt(phi_frac))  # without arrays
     f = _check_phi_frac(phi_frac, open_ends=False)
     with np.errstate(divide="ignore", over="ignore"):
         # k sqrt((1 - f)/f) written as a quotient of roots: no overflow for tiny f

@@ -113,7 +113,10 @@ def evaluate_designs(designs, scenario=None, backend: str = "fast",
 
     sc = scenario or standard_test()
     if temperature is not None:
-        sc = sc.with_options(temperature=check_temperature(temperature))
+        temperature = check_temperature(temperature)
+        if temperature != sc.temperature:  # a copy only when it changes something: the
+            # scenario's output grid and sizes are cached per instance
+            sc = sc.with_options(temperature=temperature)
     designs = list(designs)
     batch = simulate_batch(designs, sc, backend=backend)
     evs = []
