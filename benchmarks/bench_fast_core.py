@@ -75,7 +75,7 @@ def bench_single(repeat: int = 20) -> dict:
     info = np.zeros((1, rosenbrock.N_INFO))
     args = (c["y0"][None].copy(), c["p"][None].copy(), *packed, c["t_out"], 1e-6,
             fast.DEFAULT_ATOL.copy(), model.STATE_SCALE.copy(), 500_000, np.inf, False, Y,
-            info)
+            info, model.moving_states(c["p"]))
     work = work_arrays(model.N_STATES, model.N_INPUTS, model.N_OUTPUTS)
     fast.MODEL_INTEGRATOR.kernel(0, 1, *args, *work)
     kt = []

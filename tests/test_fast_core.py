@@ -719,12 +719,12 @@ def test_block_elimination_of_trailing_uncoupled_states_is_exact():
         h = 1e-3
         E = np.empty((n, n))
         piv = np.zeros(n, dtype=np.int64)
-        k = iteration_matrix(J, h, E, piv)
+        k = iteration_matrix(J, h, E, piv, n)
         assert k == n - n_trail
         b = rng.standard_normal(n)
         want = np.linalg.solve(np.eye(n) / (GAMMA * h) - J, b)
         got = b.copy()
-        solve_stage(E, piv, k, got)
+        solve_stage(E, piv, k, got, n)
         np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-12 * np.abs(want).max())
 
 
@@ -740,12 +740,55 @@ def test_the_model_puts_its_uncoupled_states_last(standard):
     s = standard
     J = numerical_jacobian(lambda y: fast.rhs_compiled(y, s["p"], s["u0"]), s["y0"],
                            1e-6 * model.STATE_SCALE)
-    assert leading_block(J) == 10
+    assert leading_block(J, model.N_STATES) == 10
+    # the four cylinder states are inert: nothing else depends on them either
+    assert model.moving_states(s["p"])[0] == 12
+    assert not np.any(J[:, 12:]) and not np.any(J[12:, :])
     prep = sync_test().prepare(ValveDesign())
     y0 = initial_state(prep, True)
     J = numerical_jacobian(lambda y: fast.rhs_compiled(y, prep.p, prep.u0), y0,
                            1e-6 * model.STATE_SCALE)
-    assert leading_block(J) == model.N_STATES
+    assert leading_block(J, model.N_STATES) == model.N_STATES
+    assert model.moving_states(prep.p)[0] == model.N_STATES
+
+
+def test_inert_trailing_states_are_skipped_without_changing_a_bit(standard):
+    """``n_active``: the step's arithmetic skips the inert states after the moving ones
+    (the absent cylinders'), and the run is the very one that integrates all 16 (their
+    stages are exact zeros either way): the standard test, and a design with only the
+    first cylinder (14 moving) through the sync scenario."""
+    from flowdivider.scenarios import sync_test
+    from flowdivider.simulation.run import initial_state
+
+    s = standard
+    kw = dict(atol=fast.DEFAULT_ATOL, jscale=model.STATE_SCALE)
+    a = rosenbrock.integrate(fast.MODEL_INTEGRATOR, s["y0"], s["p"], s["segs"], s["t_out"],
+                             n_active=12, **kw)
+    b = rosenbrock.integrate(fast.MODEL_INTEGRATOR, s["y0"], s["p"], s["segs"], s["t_out"],
+                             **kw)
+    assert a.ok and np.array_equal(a.Y, b.Y) and a.n_fev == b.n_fev
+    prep = sync_test().prepare(ValveDesign())
+    y0 = initial_state(prep, True)
+    p1 = prep.p.copy()
+    p1[model.P_AC2] = 0.0  # the second cylinder disconnected: its states are inert
+    y0[[model.S_Y2, model.S_YD2]] = 0.0  # (a start off equilibrium: any problem will do)
+    assert model.moving_states(p1)[0] == 14
+    runs = [rosenbrock.integrate(fast.MODEL_INTEGRATOR, y0, p1, prep.segs, prep.t_out,
+                                 n_active=na, **kw) for na in (14, 16)]
+    assert runs[0].ok and np.array_equal(runs[0].Y, runs[1].Y)
+    assert np.any(runs[0].Y[:, model.S_Y1] != y0[model.S_Y1])  # the first one moves
+    # and the batch (per-design counts, two threads) gives the same rows
+    bt = fast.run_fast_batch(np.array([s["y0"], s["y0"]]), np.array([s["p"], s["p"]]),
+                             [s["segs"]] * 2, s["t_out"])
+    assert np.array_equal(bt.Y[1], b.Y)
+
+
+@pytest.mark.parametrize("bad", [0, 17, 2.5, [12, 12, 12]])
+def test_n_active_out_of_range_is_refused(standard, bad):
+    s = standard
+    with pytest.raises(ParameterError, match="n_active"):
+        rosenbrock.integrate(fast.MODEL_INTEGRATOR, s["y0"], s["p"], s["segs"], s["t_out"],
+                             n_active=bad)
 
 
 # ---------------------------------------------------------------- the method's tables

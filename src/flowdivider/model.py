@@ -522,6 +522,17 @@ def active_states(p: np.ndarray) -> np.ndarray:
     return np.delete(np.arange(N_STATES), idle)
 
 
+def moving_states(P: np.ndarray) -> np.ndarray:
+    """For parameter rows ``P`` (m, N_PARAMS) or one vector: how many leading states
+    move (int64, per row): the cylinder states last in the layout are inert without a
+    cylinder (:func:`active_states`), so 12 without cylinders, 14 with only the first
+    one, 16 with the second (whose states come last).  The compiled integrator skips
+    the inert trailing states (``rosenbrock.integrate_batch``'s ``n_active``)."""
+    P = np.atleast_2d(P)
+    return np.where(P[:, P_AC2] > 0.0, N_STATES,
+                    np.where(P[:, P_AC1] > 0.0, S_Y2, S_Y1)).astype(np.int64)
+
+
 def check_params(p) -> np.ndarray:
     """``p`` as a float array whose last axis holds the :data:`N_PARAMS` model parameters.
 

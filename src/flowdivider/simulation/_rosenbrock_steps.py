@@ -103,8 +103,10 @@ def work_arrays(n: int, n_in: int, n_out: int) -> tuple[np.ndarray, ...]:
 @register_jitable
 def work_views(wf, K, J, E, wi, y0, n_in, n_out):
     """:data:`Work` from the buffers of :func:`work_arrays` (views into ``wf``), set up
-    for a fresh run: ``y`` holds a copy of ``y0``; ``ft``, ``u``, ``out`` and the pivots
-    are zero.
+    for a fresh run: ``y``, ``ynew`` and ``ytmp`` hold a copy of ``y0``; ``ft``, ``u``,
+    ``out``, the stages and the pivots are zero.  (The stage loops then skip the inert
+    states after the ``na`` moving ones, :func:`iteration_matrix`: they keep these
+    values, a stage of exactly zero and the state itself.)
 
     The kernels allocate nothing (they are compiled without numba's reference-counted
     runtime, ``_nrt=False``: every array argument of every call would otherwise be
@@ -117,9 +119,13 @@ def work_views(wf, K, J, E, wi, y0, n_in, n_out):
     out = wf[7 * n + n_in:7 * n + n_in + n_out]
     piv = wi[:n]
     copy_to(y0, y)
+    copy_to(y0, ynew)
+    copy_to(y0, ytmp)
     for i in range(n):
         ft[i] = 0.0
         piv[i] = 0
+        for st in range(N_STAGES):
+            K[st, i] = 0.0
     for i in range(n_in):
         u[i] = 0.0
     for i in range(n_out):
@@ -170,14 +176,14 @@ def initial_step(y, f0, f1, atol, rtol, h0, d1, span, h_max):
 
 
 @register_jitable
-def leading_block(J):
-    """The size ``k`` of ``J``'s leading block: rows ``k..n-1`` have nothing off the
-    diagonal (states that depend on themselves alone, placed last by the model)."""
-    n = J.shape[0]
-    k = n
+def leading_block(J, na):
+    """The size ``k`` of the leading block of ``J[:na, :na]``: rows ``k..na-1`` have
+    nothing off the diagonal (states that depend on themselves alone, placed last by
+    the model)."""
+    k = na
     while k > 0:
         i = k - 1
-        for j in range(n):
+        for j in range(na):
             if j != i and J[i, j] != 0.0:
                 return k
         k -= 1
@@ -185,9 +191,10 @@ def leading_block(J):
 
 
 @register_jitable
-def iteration_matrix(J, h, E, piv):
-    r"""``E = I/(gamma h) - J`` and the LU of its leading block; returns ``k``, its size
-    (-1 if singular).
+def iteration_matrix(J, h, E, piv, na):
+    r"""``E = I/(gamma h) - J`` over the ``na`` moving states (:func:`work_views`: the
+    inert ones after them never enter it) and the LU of its leading block; returns
+    ``k``, its size (-1 if singular).
 
     The trailing rows of ``J`` with nothing off the diagonal (:func:`leading_block`:
     the valve's load lags, an unconnected cylinder) make ``E`` block triangular, so each
@@ -195,44 +202,45 @@ def iteration_matrix(J, h, E, piv):
     the LU (:func:`solve_stage`): exact block elimination, the standard test's 10
     states factorised instead of 16 (``LU + 6 solves``: 1.0 instead of 2.4 us).
     """
-    n = J.shape[0]
     ghi = 1.0 / (GAMMA * h)
-    for i in range(n):
-        for j in range(n):
+    for i in range(na):
+        for j in range(na):
             E[i, j] = -J[i, j]
         E[i, i] += ghi
-    k = leading_block(J)
-    for i in range(k, n):
+    k = leading_block(J, na)
+    for i in range(k, na):
         if not (E[i, i] != 0.0 and np.isfinite(E[i, i])):
             return -1
     return k if lu_factor_lead(E, piv, k) else -1
 
 
 @register_jitable
-def solve_stage(E, piv, k, b):
-    """Solve ``E x = b`` in place with :func:`iteration_matrix`'s factors: the trailing
-    states first (``x_i = b_i / E_ii``), their terms moved to the right-hand side of the
-    leading block, then the block's LU."""
-    n = b.size
-    for i in range(k, n):
+def solve_stage(E, piv, k, b, na):
+    """Solve ``E x = b`` over the ``na`` moving states in place with
+    :func:`iteration_matrix`'s factors: the trailing states first (``x_i = b_i /
+    E_ii``), their terms moved to the right-hand side of the leading block, then the
+    block's LU."""
+    for i in range(k, na):
         b[i] /= E[i, i]
-    if k < n:
+    if k < na:
         for r in range(k):
             acc = b[r]
-            for i in range(k, n):
+            for i in range(k, na):
                 acc -= E[r, i] * b[i]
             b[r] = acc
     lu_solve_lead(E, piv, b, k)
 
 
 @register_jitable
-def solution_and_error(y, y_last, K, atol, rtol, ynew):
+def solution_and_error(y, y_last, K, atol, rtol, ynew, na):
     """``ynew = y_last + k_8`` (stiffly accurate: the last stage's argument plus its
     stage) and Hairer's error norm of ``k_8``, the estimate
-    (``sqrt(mean((k8_i / (atol_i + rtol max(|y_i|, |ynew_i|)))^2))``) [-]."""
+    (``sqrt(mean((k8_i / (atol_i + rtol max(|y_i|, |ynew_i|)))^2))``) [-], the mean over
+    all ``n`` states (the inert ones after the ``na`` moving ones add exact zeros: the
+    same norm as a loop over all)."""
     n = y.size
     err = 0.0
-    for i in range(n):
+    for i in range(na):
         ynew[i] = y_last[i] + K[N_STAGES - 1, i]
         sk = atol[i] + rtol * max(abs(y[i]), abs(ynew[i]))
         err += (K[N_STAGES - 1, i] / sk) ** 2

@@ -39,6 +39,7 @@ from flowdivider.model import (
     STATE_SCALE,
     check_params,
     model_eval,
+    moving_states,
 )
 from flowdivider.model_jacobian import model_jacobian
 from flowdivider.scenarios.signals import Segment
@@ -332,7 +333,8 @@ def run_fast(y0: np.ndarray, p: np.ndarray, segs: list[Segment], t_out: np.ndarr
         atol = DEFAULT_ATOL
     await_parallel_build()
     return integrate(MODEL_INTEGRATOR, y0, p, segs, t_out, rtol=rtol, atol=atol,
-                     jscale=STATE_SCALE, max_steps=max_steps, h_max=h_max, check=check)
+                     jscale=STATE_SCALE, max_steps=max_steps, h_max=h_max, check=check,
+                     n_active=int(moving_states(p)[0]))
 
 
 def run_fast_batch(Y0: np.ndarray, P: np.ndarray, segs_per_design: Sequence[list[Segment]],
@@ -364,9 +366,11 @@ def run_fast_batch(Y0: np.ndarray, P: np.ndarray, segs_per_design: Sequence[list
     if atol is None:
         atol = DEFAULT_ATOL
     await_parallel_build()
+    na = moving_states(np.asarray(P, dtype=float))  # the inert cylinder states skipped
     return integrate_batch(MODEL_INTEGRATOR, Y0, P, segs_per_design, t_out, rtol=rtol,
                            atol=atol, jscale=STATE_SCALE, max_steps=max_steps, h_max=h_max,
-                           parallel=parallel, check=check)
+                           parallel=parallel, check=check,
+                           n_active=int(na[0]) if na.size == 1 else na)
 
 
 def _build_rhs_kernel(key: float):

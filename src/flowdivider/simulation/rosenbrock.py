@@ -274,19 +274,20 @@ def _stage_functions(rhs, suffix: str, groups: np.ndarray | None, mask: np.ndarr
         info[I_NJAC] += 1
 
     @jit
-    def step(t, h, T, U, p, w, o, ramp, info):
+    def step(t, h, T, U, p, w, o, ramp, info, na):
         """One Rodas5P step from ``(t, w.y)``: the stages into ``w.K``, the solution into
-        ``w.ynew``; returns the error norm (inf if ``E`` is singular).
+        ``w.ynew``; returns the error norm (inf if ``E`` is singular).  Only the ``na``
+        leading states move: the inert ones after them keep their values (a zero stage).
 
         The stage sums are written out here rather than in helpers: they run eight times
         per step, and a call with array arguments costs reference counting (measured:
         4 % of the kernel's time)."""
         y, f0, ft, ftmp, ytmp, b, K = w.y, w.f0, w.ft, w.ftmp, w.ytmp, w.b, w.K
         E, piv, u, out = w.E, w.piv, w.u, w.out
-        k = iteration_matrix(w.J, h, E, piv)
+        k = iteration_matrix(w.J, h, E, piv, na)
         if k < 0:
             return np.inf
-        n = y.size
+        n = na
         hi = 1.0 / h
         for st in range(N_STAGES):
             if st == 0:
@@ -308,13 +309,13 @@ def _stage_functions(rhs, suffix: str, groups: np.ndarray | None, mask: np.ndarr
                 for j in range(st):
                     acc += C[st, j] * K[j, i]
                 b[i] = fst[i] + gh * ft[i] + acc * hi
-            solve_stage(E, piv, k, b)
+            solve_stage(E, piv, k, b, na)
             for i in range(n):
                 K[st, i] = b[i]
         info[I_NFEV] += N_STAGES - 1
         if ramp:
             interp_inputs(t, T, U, u)
-        return solution_and_error(y, ytmp, K, o.atol, o.rtol, w.ynew)
+        return solution_and_error(y, ytmp, K, o.atol, o.rtol, w.ynew, na)
 
     return start, jacobian, step
 
@@ -323,7 +324,7 @@ def _segment_function(rhs, suffix: str, start, jacobian, step):
     """The compiled step loop over one segment."""
 
     @tagged(suffix, register_jitable)
-    def segment(t0, t1, T, U, p, w, o, t_out, io, Yo, info):
+    def segment(t0, t1, T, U, p, w, o, t_out, io, Yo, info, na):
         """Integrate ``w.y`` from ``t0`` to ``t1``; ``(status, next output index)``."""
         y, ynew, K, f0, u, out = w.y, w.ynew, w.K, w.f0, w.u, w.out
         ok, h = start(t0, t1, T, U, p, w, o, info)
@@ -352,7 +353,7 @@ def _segment_function(rhs, suffix: str, start, jacobian, step):
                 ramp = o.tdep or inputs_ramp(U, kn)
                 jacobian(t, t0, tstop, T, U, p, w, o, ramp, info)
                 need_jac = False
-            err = step(t, h, T, U, p, w, o, ramp, info)
+            err = step(t, h, T, U, p, w, o, ramp, info, na)
             if not np.isfinite(err):
                 info[I_NREJ] += 1
                 reject = True
@@ -367,8 +368,9 @@ def _segment_function(rhs, suffix: str, start, jacobian, step):
             reject = False
             info[I_NACC] += 1
             tn = tstop if hit else t + h
-            # the stage buffers are free once the step is accepted: the coefficients
-            io = dense_rows(t_out, io, t, h, tn, y, ynew, K, Yo, w.b, w.ftmp, w.ytmp)
+            # b, ftmp and f0 are free once the step is accepted (f0 is made anew below;
+            # ytmp is not: it holds the inert states): the coefficients
+            io = dense_rows(t_out, io, t, h, tn, y, ynew, K, Yo, w.b, w.ftmp, f0)
             copy_to(ynew, y)
             t = tn
             interp_inputs(t, T, U, u)
@@ -388,7 +390,7 @@ def _kernel(suffix: str, segment, n_out: int, key: float, cache: bool):
 
     @tagged(suffix, register_jitable)
     def solve_one(y0, p, segt, segK, segT, segU, nseg, t_out, o, Yo, info, wf, wK, wJ, wE,
-                  wi):
+                  wi, na):
         fill(info, 0.0)
         info[I_TFAIL] = np.nan
         info[I_HFAIL] = np.nan
@@ -398,7 +400,7 @@ def _kernel(suffix: str, segment, n_out: int, key: float, cache: bool):
         for s in range(nseg):
             K = segK[s]
             status, io = segment(segt[s, 0], segt[s, 1], segT[s, :K], segU[s, :K, :], p, w,
-                                 o, t_out, io, Yo, info)
+                                 o, t_out, io, Yo, info, na)
             if status != ST_OK:
                 break
         if status != ST_OK:
@@ -410,13 +412,13 @@ def _kernel(suffix: str, segment, n_out: int, key: float, cache: bool):
     # _nrt=False: no reference counting (and no allocation) inside; see work_views
     @tagged(suffix, numba.njit(cache=cache, nogil=True, error_model="numpy", _nrt=False))
     def kernel(lo, hi, Y0, P, segt, segK, segT, segU, nseg, t_out, rtol, atol, jscale,
-               max_steps, h_max, tdep, Yout, info, wf, wK, wJ, wE, wi):
+               max_steps, h_max, tdep, Yout, info, NA, wf, wK, wJ, wE, wi):
         o = Opts(rtol, atol, jscale, max_steps, h_max, tdep)
         ms = segt.shape[0]
         for d in range(lo, hi):
             ds = d if ms > 1 else 0
             solve_one(Y0[d], P[d], segt[ds], segK[ds], segT[ds], segU[ds], nseg[ds],
-                      t_out, o, Yout[d], info[d], wf, wK, wJ, wE, wi)
+                      t_out, o, Yout[d], info[d], wf, wK, wJ, wE, wi, NA[d])
         stamp(key)
 
     return kernel
@@ -432,10 +434,12 @@ class Integrator:
 
     Built by :func:`make_integrator`; run with :func:`integrate` / :func:`integrate_batch`.
     ``kernel(lo, hi, Y0, P, segt, segK, segT, segU, nseg, t_out, rtol, atol, jscale,
-    max_steps, h_max, tdep, Yout, info, wf, wK, wJ, wE, wi)`` integrates the designs
+    max_steps, h_max, tdep, Yout, info, NA, wf, wK, wJ, wE, wi)`` integrates the designs
     ``lo..hi-1`` of packed arrays (:mod:`flowdivider.simulation._packing`) and releases
     the GIL, so threads can share a batch; ``info (m, N_INFO)`` receives the ``I_*``
-    entries and ``wf, wK, wJ, wE, wi`` are the caller's work buffers
+    entries, ``NA (m,)`` the number of moving states of each design (the inert rest
+    after them, :func:`integrate_batch`'s ``n_active``) and ``wf, wK, wJ, wE, wi`` are
+    the caller's work buffers
     (``_rosenbrock_steps.work_arrays(n_states, n_inputs, n_out)``, one set per thread: the
     kernel allocates nothing).  The kernel is
     generic in the sizes: one compiled ``rhs`` may serve several problems
@@ -592,10 +596,12 @@ def _message(info: np.ndarray, max_steps: int) -> str:
 
 # ---------------------------------------------------------------- running
 def _run(integ: Integrator, Y0: np.ndarray, P: np.ndarray, segs_list, t_out, rtol, atol,
-         jscale, max_steps, h_max, parallel: bool, workers: int | None, check: bool = True):
+         jscale, max_steps, h_max, parallel: bool, workers: int | None, check: bool = True,
+         n_active=None):
     """Validate (unless ``check`` is False), pack, run the kernel (serially or on
     threads); the raw info array."""
     n = integ.n_states
+    NA = _n_active(n_active, Y0.shape[0], n)
     t_start, t_end = segs_list[0][0].t0, segs_list[0][-1].t1
     if check:
         _check_problem(integ, Y0, P, segs_list, t_start, t_end)
@@ -608,7 +614,7 @@ def _run(integ: Integrator, Y0: np.ndarray, P: np.ndarray, segs_list, t_out, rto
     Yout = np.empty((m, t.size, n))
     info = np.zeros((m, N_INFO))
     args = (Y0, P, *packed, t, rtol, atol, js, max_steps, h_max,
-            bool(integ.time_dependent), Yout, info)
+            bool(integ.time_dependent), Yout, info, NA)
     workers = n_workers() if workers is None else max(1, int(workers))
     def run(lo: int, hi: int) -> None:  # one set of work buffers per call (thread)
         integ.kernel(lo, hi, *args, *work_arrays(n, integ.n_inputs, integ.n_out))
@@ -623,6 +629,21 @@ def _run(integ: Integrator, Y0: np.ndarray, P: np.ndarray, segs_list, t_out, rto
             for _ in ex.map(lambda b: run(*b), bounds):
                 pass
     return Yout, info, max_steps
+
+
+def _n_active(n_active, m: int, n: int) -> np.ndarray:
+    """``n_active`` (None: every state; an int for all designs; one per design) as the
+    kernel's (m,) int64 array, each in [1, n]."""
+    if n_active is None:
+        return np.full(m, n, dtype=np.int64)
+    na = np.asarray(n_active)
+    if na.dtype.kind not in "iu" or na.ndim > 1 or (na.ndim == 1 and na.size != m):
+        raise ParameterError(f"n_active must be a whole number or one per design ({m}), "
+                             f"got {n_active!r}")
+    na = np.ascontiguousarray(np.broadcast_to(na, (m,)), dtype=np.int64)
+    if np.any(na < 1) or np.any(na > n):
+        raise ParameterError(f"n_active must be in [1, {n}] (the states), got {n_active!r}")
+    return na
 
 
 def _check_problem(integ: Integrator, Y0: np.ndarray, P: np.ndarray, segs_list,
@@ -660,7 +681,8 @@ def _segment_lists(segs_per_design, Y0: np.ndarray, P: np.ndarray):
 def integrate_batch(integ: Integrator, Y0, P, segs_per_design, t_out, *, rtol: float = 1e-6,
                     atol=None, jscale=None, max_steps: int = 500_000,
                     h_max: float | None = None, parallel: bool = True,
-                    n_workers: int | None = None, check: bool = True) -> FastBatch:
+                    n_workers: int | None = None, check: bool = True,
+                    n_active=None) -> FastBatch:
     """Integrate ``m`` problems with one compiled integrator.
 
     ``segs_per_design`` is one list of segments per design, or a single list shared by
@@ -671,7 +693,12 @@ def integrate_batch(integ: Integrator, Y0, P, segs_per_design, t_out, *, rtol: f
     results do not depend on it.  ``check=False`` skips the checks of the segments, the
     output times, the initial states and the parameters, for a caller that built them
     itself (``simulate`` from a prepared scenario): the kernel checks no bounds, so
-    malformed tables would be read out of bounds.
+    malformed tables would be read out of bounds.  ``n_active`` (a whole number, or
+    one per design; default all states): only the leading ``n_active`` states move, the
+    states after them are *inert* (their derivative is zero and no derivative depends on
+    them: the caller's promise, as the valve's unconnected cylinders, ``model.
+    active_states``): they keep their initial values and the step's arithmetic skips
+    them.  The same numbers as integrating them (their stages are exact zeros).
     """
     Y0 = np.asarray(Y0, dtype=float)
     P = np.asarray(P, dtype=float)
@@ -679,7 +706,7 @@ def integrate_batch(integ: Integrator, Y0, P, segs_per_design, t_out, *, rtol: f
     Y0 = as_rows("Y0", Y0, m, integ.n_states)
     P = as_rows("P", P, m, P.shape[-1])
     Yout, info, max_steps = _run(integ, Y0, P, segs_list, t_out, rtol, atol, jscale,
-                                 max_steps, h_max, parallel, n_workers, check)
+                                 max_steps, h_max, parallel, n_workers, check, n_active)
     return FastBatch(
         Y=Yout, status=info[:, I_STATUS].astype(np.int64),
         n_steps=info[:, I_NACC].astype(np.int64),
@@ -691,7 +718,8 @@ def integrate_batch(integ: Integrator, Y0, P, segs_per_design, t_out, *, rtol: f
 
 def integrate(integ: Integrator, y0, p, segs: Sequence[Segment], t_out, *,
               rtol: float = 1e-6, atol=None, jscale=None, max_steps: int = 500_000,
-              h_max: float | None = None, check: bool = True) -> FastRun:
+              h_max: float | None = None, check: bool = True,
+              n_active: int | None = None) -> FastRun:
     """Integrate one problem with a compiled integrator (options as :func:`integrate_batch`)."""
     y0 = np.asarray(y0, dtype=float)
     if y0.shape != (integ.n_states,):
@@ -703,7 +731,8 @@ def integrate(integ: Integrator, y0, p, segs: Sequence[Segment], t_out, *,
             or not all(isinstance(g, Segment) for g in segs):
         raise ParameterError("segs must be a non-empty list of Segment")
     Yout, info, max_steps = _run(integ, y0[None, :].copy(), p[None, :].copy(), [list(segs)],
-                                 t_out, rtol, atol, jscale, max_steps, h_max, False, 1, check)
+                                 t_out, rtol, atol, jscale, max_steps, h_max, False, 1, check,
+                                 n_active)
     inf = info[0]
     return FastRun(Y=Yout[0], status=int(inf[I_STATUS]), message=_message(inf, max_steps),
                    n_steps=int(inf[I_NACC]), n_rejected=int(inf[I_NREJ]),
