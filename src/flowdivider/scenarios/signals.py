@@ -190,9 +190,10 @@ def segments(signals: Sequence[Signal], t_end: float, t_start: float = 0.0) -> l
     inside; ``U[:, j]`` is signal ``j`` there, so linear interpolation in the table
     (:func:`interp_inputs`) reproduces every piecewise-linear signal exactly.
     """
-    jumps = sorted({float(j) for s in signals for j in s.jumps() if t_start < j < t_end})
+    varying = [s for s in signals if type(s) is not Constant]  # no knots, no jumps
+    jumps = sorted({float(j) for s in varying for j in s.jumps() if t_start < j < t_end})
     edges = [t_start, *jumps, t_end]
-    knots = {float(k) for s in signals for k in s.knots()}
+    knots = {float(k) for s in varying for k in s.knots()}
     out = []
     for a, b in zip(edges[:-1], edges[1:], strict=True):
         inner = sorted(k for k in knots if a < k < b)
