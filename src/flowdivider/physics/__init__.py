@@ -3,6 +3,11 @@
 Each function is also callable from numba-compiled code (``register_jitable``), so
 the dynamic model written with them serves both the reference (plain Python/numpy)
 and the compiled backend from one definition.
+
+The ``*_slope(s)`` functions are the derivatives of the primitives beside them, for
+the model's analytic Jacobian (:mod:`flowdivider.model_jacobian`); they take scalars
+(``math``, the cheaper to compile) and are checked against closed forms and central
+differences (``tests/test_model_jacobian.py``).
 """
 
 from flowdivider.physics.forces import (

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba.extending import register_jitable
 
@@ -58,7 +60,7 @@ def stribeck_level(v, F_c, F_s, v_s):
 @register_jitable
 def stribeck_level_slope(v, F_c, F_s, v_s):
     """``d stribeck_level / dv = -2 v / v_s^2 (F_s - F_c) exp(-(v/v_s)^2)`` [N s/m]."""
-    return -2.0 * v / (v_s * v_s) * (F_s - F_c) * np.exp(-((v / v_s) ** 2))
+    return -2.0 * v / (v_s * v_s) * (F_s - F_c) * math.exp(-((v / v_s) ** 2))
 
 
 @register_jitable
@@ -91,11 +93,11 @@ def lugre_bristle_rate_slopes(v, z, g, dg, sigma0, v_eps):
     dg/dv`` (:func:`stribeck_level_slope`):
 
     .. math::
-        rac{\partial \dot z}{\partial v} = 1 - \sigma_0 z
-            rac{(v/\sqrt{v^2+\epsilon^2})\, g - |v|_\epsilon\, g'}{g^2}, \qquad
-        rac{\partial \dot z}{\partial z} = -\sigma_0 rac{|v|_\epsilon}{g}
+        \frac{\partial \dot z}{\partial v} = 1 - \sigma_0 z
+            \frac{(v/\sqrt{v^2+\epsilon^2})\, g - |v|_\epsilon\, g'}{g^2}, \qquad
+        \frac{\partial \dot z}{\partial z} = -\sigma_0 \frac{|v|_\epsilon}{g}
     """
-    r = np.sqrt(v * v + v_eps * v_eps)
+    r = math.sqrt(v * v + v_eps * v_eps)
     abs_v = r - v_eps
     return (1.0 - sigma0 * z * ((v / r) * g - abs_v * dg) / (g * g),
             -sigma0 * abs_v / g)
@@ -175,5 +177,5 @@ def cylinder_friction(yd, B, F_c, v_c):
 @register_jitable
 def cylinder_friction_slope(yd, B, F_c, v_c):
     """``d cylinder_friction / d yd = B + F_c (1 - tanh^2(yd/v_c)) / v_c`` [N s/m]."""
-    th = np.tanh(yd / v_c)
+    th = math.tanh(yd / v_c)
     return B + F_c * (1.0 - th * th) / v_c

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -77,15 +78,15 @@ def resistive_flow_slope(dp, R, k):
     r"""``d resistive_flow / d dp`` [m^3/(s Pa)], the derivative of :func:`resistive_flow`:
 
     .. math::
-        rac{\partial Q}{\partial \Delta p} = rac{2}{R + S}
-            - rac{4 k |\Delta p|}{(R + S)^2 S}, \quad S = \sqrt{R^2 + 4 k |\Delta p|}
+        \frac{\partial Q}{\partial \Delta p} = \frac{2}{R + S}
+            - \frac{4 k |\Delta p|}{(R + S)^2 S}, \quad S = \sqrt{R^2 + 4 k |\Delta p|}
 
     (``1/R`` at ``dp = 0`` or ``k = 0``; equal to ``1 / (R + 2 k |Q|)``, the inverse of
     ``d(dp)/dQ``).
     """
-    S = np.sqrt(R * R + 4.0 * k * np.abs(dp))
+    S = math.sqrt(R * R + 4.0 * k * abs(dp))
     RS = R + S
-    return 2.0 / RS - 4.0 * k * np.abs(dp) / (RS * RS * S)
+    return 2.0 / RS - 4.0 * k * abs(dp) / (RS * RS * S)
 
 
 def groove_reynolds(Q, b, h_g, rho, mu):

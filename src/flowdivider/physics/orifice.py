@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba.extending import register_jitable
 
@@ -42,7 +44,7 @@ def orifice_flow(cda, dp, rho, p_cr):
 def orifice_flow_per_area(dp, rho, p_cr):
     r"""``orifice_flow / (C_d A) = sqrt(2/rho) dp / (dp^2 + p_cr^2)^(1/4)`` [m/s]: the
     flow's derivative with respect to ``C_d A`` (it is linear in it)."""
-    return np.sqrt(2.0 / rho) * dp / np.sqrt(np.sqrt(dp * dp + p_cr * p_cr))
+    return math.sqrt(2.0 / rho) * dp / math.sqrt(math.sqrt(dp * dp + p_cr * p_cr))
 
 
 @register_jitable
@@ -50,15 +52,16 @@ def orifice_flow_slope(cda, dp, rho, p_cr):
     r"""``d orifice_flow / d dp`` [m^3/(s Pa)], the derivative of :func:`orifice_flow`:
 
     .. math::
-        rac{\partial Q}{\partial \Delta p} = C_d A \sqrt{2/
+        \frac{\partial Q}{\partial \Delta p} = C_d A \sqrt{2/
 ho}\;
-            rac{\Delta p^2/2 + p_{cr}^2}{(\Delta p^2 + p_{cr}^2)^{5/4}}
+            \frac{\Delta p^2/2 + p_{cr}^2}{(\Delta p^2 + p_{cr}^2)^{5/4}}
 
     positive everywhere; ``C_d A sqrt(2/rho) / sqrt(p_cr)`` at ``dp = 0`` and ``Q / (2 dp)``
     (the turbulent law's) for ``|dp| >> p_cr``.
     """
     s = dp * dp + p_cr * p_cr
-    return cda * np.sqrt(2.0 / rho) * (0.5 * dp * dp + p_cr * p_cr) / (s * np.sqrt(np.sqrt(s)))
+    return (cda * math.sqrt(2.0 / rho) * (0.5 * dp * dp + p_cr * p_cr)
+            / (s * math.sqrt(math.sqrt(s))))
 
 
 @register_jitable
@@ -116,7 +119,7 @@ def notch_area(h, R_n, n, A_leak):
 def notch_area_slope(h, R_n, n):
     r"""``d notch_area / dh`` [m], the derivative of :func:`notch_area`:
 
-    .. math::  rac{dA_v}{dh} = 2 n R_n \sqrt{F (2 - F)}, \quad F = h / R_n \in (0, 1)
+    .. math::  \frac{dA_v}{dh} = 2 n R_n \sqrt{F (2 - F)}, \quad F = h / R_n \in (0, 1)
 
     the total chord width of the ``n`` notches at the uncovering edge (the derivative of
     the circular segment's area by its height); 0 where the notches are shut or wide
@@ -125,7 +128,7 @@ def notch_area_slope(h, R_n, n):
     F = h / R_n
     if F <= 0.0 or F >= 1.0:
         return 0.0
-    return 2.0 * n * R_n * np.sqrt(F * (2.0 - F))
+    return 2.0 * n * R_n * math.sqrt(F * (2.0 - F))
 
 
 def notch_opening_fraction(a: float) -> float:

@@ -6,6 +6,8 @@ these helpers trade an error of order ``eps`` for smoothness.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba.extending import register_jitable
 
@@ -31,11 +33,11 @@ def smooth_step(z, eps):
 @register_jitable
 def smooth_ramp_slope(z, eps):
     """``d smooth_ramp / dz = 0.5 (1 + z / sqrt(z^2 + eps^2))`` [-]."""
-    return 0.5 * (1.0 + z / np.sqrt(z * z + eps * eps))
+    return 0.5 * (1.0 + z / math.sqrt(z * z + eps * eps))
 
 
 @register_jitable
 def smooth_step_slope(z, eps):
     """``d smooth_step / dz = 0.5 (1 - tanh^2(z/eps)) / eps`` [1/unit of z]."""
-    th = np.tanh(z / eps)
+    th = math.tanh(z / eps)
     return 0.5 * (1.0 - th * th) / eps

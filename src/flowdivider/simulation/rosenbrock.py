@@ -176,11 +176,6 @@ def column_groups(pattern: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return G, P.astype(np.uint8)
 
 
-@register_jitable
-def _no_jacobian(t, y, p, u, out, J):
-    """Placeholder for an integrator without an analytic Jacobian (never called)."""
-
-
 def _stage_functions(rhs, suffix: str, groups: np.ndarray | None, mask: np.ndarray | None,
                      jac=None):
     """The compiled pieces that call ``rhs``: segment start, Jacobian, one step.
@@ -192,8 +187,6 @@ def _stage_functions(rhs, suffix: str, groups: np.ndarray | None, mask: np.ndarr
     index plain arrays (no reference counting of tuple members inside them)."""
     jit = tagged(suffix, register_jitable)
     analytic = jac is not None
-    if not analytic:
-        jac = _no_jacobian
     dense = groups is None
     if dense:  # placeholders numba can type (never read)
         groups, mask = np.zeros((1, 1), dtype=np.int64), np.zeros((1, 1), dtype=np.uint8)
@@ -216,29 +209,38 @@ def _stage_functions(rhs, suffix: str, groups: np.ndarray | None, mask: np.ndarr
         return True, initial_step(y, f0, ftmp, o.atol, o.rtol, h0, d1, t1 - t0, o.h_max)
 
     @jit
-    def jacobian(t, t0, tstop, T, U, p, w, o, ramp, info):
-        """``w.J`` (from ``jac``, or by forward differences) and ``w.ft = df/dt`` (0
-        unless ``ramp``); leaves ``w.u`` at the inputs at ``t``."""
-        y, f0, ft, ftmp, ytmp, J, u, out = w.y, w.f0, w.ft, w.ftmp, w.ytmp, w.J, w.u, w.out
-        jscale = o.jscale
-        n = y.size
+    def time_derivative(t, t0, tstop, T, U, p, w, ramp, info):
+        """``w.ft = df/dt`` by a forward difference inside the current piece of the
+        table (0 unless ``ramp``); leaves ``w.u`` at the inputs at ``t``."""
+        y, f0, ft, ftmp, u, out = w.y, w.f0, w.ft, w.ftmp, w.u, w.out
         interp_inputs(t, T, U, u)
-        if ramp:  # a forward difference inside the current piece of the table
+        if ramp:
             dt = SQRT_EPS * max(abs(t), 1e-3 * (tstop - t0))
             dt = min(dt, 0.5 * (tstop - t))
             interp_inputs(t + dt, T, U, u)
             rhs(t + dt, y, p, u, out, ftmp)
             info[I_NFEV] += 1
-            for i in range(n):
+            for i in range(y.size):
                 ft[i] = (ftmp[i] - f0[i]) / dt
             interp_inputs(t, T, U, u)
         else:
             fill(ft, 0.0)
-        if analytic:
-            jac(t, y, p, u, out, J)
+
+    if analytic:  # no difference code is compiled at all (it cost seconds of build)
+        @jit
+        def jacobian(t, t0, tstop, T, U, p, w, o, ramp, info):
+            """``w.J`` from ``jac`` and ``w.ft = df/dt`` (:func:`time_derivative`)."""
+            time_derivative(t, t0, tstop, T, U, p, w, ramp, info)
+            jac(t, w.y, p, w.u, w.out, w.J)
             info[I_NJAC] += 1
-            return
-        if dense:  # one forward difference per state
+    elif dense:
+        @jit
+        def jacobian(t, t0, tstop, T, U, p, w, o, ramp, info):
+            """``w.J`` by forward differences, one per state, and ``w.ft``."""
+            time_derivative(t, t0, tstop, T, U, p, w, ramp, info)
+            y, f0, ftmp, J, u, out = w.y, w.f0, w.ftmp, w.J, w.u, w.out
+            jscale = o.jscale
+            n = y.size
             for j in range(n):
                 yj = y[j]
                 y[j] = yj + SQRT_EPS * max(abs(yj), jscale[j])
@@ -249,29 +251,36 @@ def _stage_functions(rhs, suffix: str, groups: np.ndarray | None, mask: np.ndarr
                     J[i, j] = (ftmp[i] - f0[i]) / dj
             info[I_NFEV] += n
             info[I_NJAC] += 1
-            return
-        # one forward difference per column group (columns of a group share no row,
-        # so each entry is the same number a difference of its column alone gives)
-        n_groups, width = groups.shape
-        for g in range(n_groups):
-            for k in range(width):
-                j = groups[g, k]
-                if j < 0:
-                    break
-                yj = y[j]
-                ytmp[j] = yj  # saved
-                y[j] = yj + SQRT_EPS * max(abs(yj), jscale[j])
-            rhs(t, y, p, u, out, ftmp)
-            for k in range(width):
-                j = groups[g, k]
-                if j < 0:
-                    break
-                dj = y[j] - ytmp[j]
-                y[j] = ytmp[j]
-                for i in range(n):
-                    J[i, j] = (ftmp[i] - f0[i]) / dj if mask[i, j] else 0.0
-        info[I_NFEV] += n_groups
-        info[I_NJAC] += 1
+    else:
+        @jit
+        def jacobian(t, t0, tstop, T, U, p, w, o, ramp, info):
+            """``w.J`` by one forward difference per column group (columns of a group
+            share no row, so each entry is the same number a difference of its column
+            alone gives), and ``w.ft``."""
+            time_derivative(t, t0, tstop, T, U, p, w, ramp, info)
+            y, f0, ftmp, ytmp, J, u, out = w.y, w.f0, w.ftmp, w.ytmp, w.J, w.u, w.out
+            jscale = o.jscale
+            n = y.size
+            n_groups, width = groups.shape
+            for g in range(n_groups):
+                for k in range(width):
+                    j = groups[g, k]
+                    if j < 0:
+                        break
+                    yj = y[j]
+                    ytmp[j] = yj  # saved
+                    y[j] = yj + SQRT_EPS * max(abs(yj), jscale[j])
+                rhs(t, y, p, u, out, ftmp)
+                for k in range(width):
+                    j = groups[g, k]
+                    if j < 0:
+                        break
+                    dj = y[j] - ytmp[j]
+                    y[j] = ytmp[j]
+                    for i in range(n):
+                        J[i, j] = (ftmp[i] - f0[i]) / dj if mask[i, j] else 0.0
+            info[I_NFEV] += n_groups
+            info[I_NJAC] += 1
 
     @jit
     def step(t, h, T, U, p, w, o, ramp, info, na):
