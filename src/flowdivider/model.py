@@ -528,6 +528,9 @@ def moving_states(P: np.ndarray) -> np.ndarray:
     cylinder (:func:`active_states`), so 12 without cylinders, 14 with only the first
     one, 16 with the second (whose states come last).  The compiled integrator skips
     the inert trailing states (``rosenbrock.integrate_batch``'s ``n_active``)."""
+    if np.ndim(P) == 1:  # one vector: the same rule without array arithmetic
+        return np.array([N_STATES if P[P_AC2] > 0.0 else S_Y2 if P[P_AC1] > 0.0 else S_Y1],
+                        dtype=np.int64)
     P = np.atleast_2d(P)
     return np.where(P[:, P_AC2] > 0.0, N_STATES,
                     np.where(P[:, P_AC1] > 0.0, S_Y2, S_Y1)).astype(np.int64)

@@ -291,6 +291,11 @@ def _stop_helper() -> None:
 COLD_CACHE_HOOKS.append(_on_cold_cache)
 
 
+def _moving_states_of(p) -> int:
+    """:func:`~flowdivider.model.moving_states` of one parameter vector, as an int."""
+    return int(moving_states(np.asarray(p, dtype=float))[0])
+
+
 def run_fast(y0: np.ndarray, p: np.ndarray, segs: list[Segment], t_out: np.ndarray,
              rtol: float = 1e-6, atol: np.ndarray | None = None,
              max_steps: int = 500_000, *, h_max: float | None = None,
@@ -334,7 +339,7 @@ def run_fast(y0: np.ndarray, p: np.ndarray, segs: list[Segment], t_out: np.ndarr
     await_parallel_build()
     return integrate(MODEL_INTEGRATOR, y0, p, segs, t_out, rtol=rtol, atol=atol,
                      jscale=STATE_SCALE, max_steps=max_steps, h_max=h_max, check=check,
-                     n_active=int(moving_states(p)[0]))
+                     n_active=_moving_states_of(p))
 
 
 def run_fast_batch(Y0: np.ndarray, P: np.ndarray, segs_per_design: Sequence[list[Segment]],

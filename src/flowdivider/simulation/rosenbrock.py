@@ -604,6 +604,10 @@ def _message(info: np.ndarray, max_steps: int) -> str:
 
 
 # ---------------------------------------------------------------- running
+#: tasks a batch is cut into per worker thread (more balance the threads' loads, fewer
+#: need the GIL less often: each task starts from Python)
+TASKS_PER_WORKER = 8
+
 def _run(integ: Integrator, Y0: np.ndarray, P: np.ndarray, segs_list, t_out, rtol, atol,
          jscale, max_steps, h_max, parallel: bool, workers: int | None, check: bool = True,
          n_active=None):
@@ -632,7 +636,7 @@ def _run(integ: Integrator, Y0: np.ndarray, P: np.ndarray, segs_list, t_out, rto
         run(0, m)
     else:
         # small chunks handed out dynamically: designs differ in cost
-        chunk = max(1, min(32, m // (8 * workers)))
+        chunk = max(1, min(32, m // (TASKS_PER_WORKER * workers)))
         bounds = [(i, min(i + chunk, m)) for i in range(0, m, chunk)]
         with ThreadPoolExecutor(max_workers=workers) as ex:
             for _ in ex.map(lambda b: run(*b), bounds):
@@ -645,6 +649,8 @@ def _n_active(n_active, m: int, n: int) -> np.ndarray:
     kernel's (m,) int64 array, each in [1, n]."""
     if n_active is None:
         return np.full(m, n, dtype=np.int64)
+    if type(n_active) is int and 1 <= n_active <= n:  # the common case, without arrays
+        return np.full(m, n_active, dtype=np.int64)
     na = np.asarray(n_active)
     if na.dtype.kind not in "iu" or na.ndim > 1 or (na.ndim == 1 and na.size != m):
         raise ParameterError(f"n_active must be a whole number or one per design ({m}), "
