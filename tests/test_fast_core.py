@@ -19,6 +19,7 @@ residual they share with the Python paths.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import math
 
 import numba
@@ -684,14 +685,21 @@ def test_column_groups_share_no_row_and_cover_every_column():
     assert len(groups) == 9
 
 
+@functools.lru_cache(maxsize=1)
+def grouped_integrator():
+    """The valve model with the grouped forward-difference Jacobian (the fast backend's
+    until the analytic one), built once per test session (and cached on disk)."""
+    return rosenbrock.make_integrator(fast.model_rhs, model.N_STATES, model.N_INPUTS,
+                                      model.N_OUTPUTS, key=fast.VALVE_KEY,
+                                      name="grouped model", sparsity=model.JAC_PATTERN)
+
+
 def test_grouped_jacobian_integrates_bitwise_like_the_dense_one():
     """Columns of a group share no row, so each entry of the grouped difference is the
     very number the column's own difference gives: the same run, step for step."""
     dense = rosenbrock.make_integrator(fast.model_rhs, model.N_STATES, model.N_INPUTS,
                                    model.N_OUTPUTS, key=fast.VALVE_KEY, name="dense model")
-    grouped = rosenbrock.make_integrator(fast.model_rhs, model.N_STATES, model.N_INPUTS,
-                                         model.N_OUTPUTS, key=fast.VALVE_KEY,
-                                         name="grouped model", sparsity=model.JAC_PATTERN)
+    grouped = grouped_integrator()
     s = _standard_setup(ValveDesign())
     a = rosenbrock.integrate(grouped, s["y0"], s["p"], s["segs"], s["t_out"],
                          atol=fast.DEFAULT_ATOL, jscale=model.STATE_SCALE)
@@ -777,10 +785,22 @@ def test_inert_trailing_states_are_skipped_without_changing_a_bit(standard):
                                  n_active=na, **kw) for na in (14, 16)]
     assert runs[0].ok and np.array_equal(runs[0].Y, runs[1].Y)
     assert np.any(runs[0].Y[:, model.S_Y1] != y0[model.S_Y1])  # the first one moves
-    # and the batch (per-design counts, two threads) gives the same rows
-    bt = fast.run_fast_batch(np.array([s["y0"], s["y0"]]), np.array([s["p"], s["p"]]),
-                             [s["segs"]] * 2, s["t_out"])
-    assert np.array_equal(bt.Y[1], b.Y)
+    # and a batch mixing the counts (16, 12, 14, 12, 16 moving states) on reused work
+    # buffers, serially and on two threads: every row the one its own run gives
+    P = np.array([prep.p, s["p"], p1, s["p"], prep.p])
+    Y0 = np.array([initial_state(prep, True), s["y0"], y0, s["y0"], initial_state(prep, True)])
+    t_out = s["t_out"][s["t_out"] <= prep.t_out[-1]]
+    segs = [prep.segs, s["segs"], prep.segs, s["segs"], prep.segs]
+    if s["segs"][-1].t1 != prep.segs[-1].t1:  # one span for the batch: the sync one's
+        segs = [prep.segs] * 5
+    own = [rosenbrock.integrate(fast.MODEL_INTEGRATOR, Y0[i], P[i], segs[i], t_out, **kw).Y
+           for i in range(5)]
+    assert model.moving_states(P).tolist() == [16, 12, 14, 12, 16]
+    for parallel in (False, True):
+        bt = fast.run_fast_batch(Y0, P, segs, t_out, parallel=parallel)
+        assert all(np.array_equal(bt.Y[i], own[i]) for i in range(5))
+    # one kernel type for single runs and batches: the prebuilt cache serves both
+    assert len(fast.MODEL_INTEGRATOR.kernel.signatures) == 1
 
 
 @pytest.mark.parametrize("bad", [0, 17, 2.5, [12, 12, 12]])
@@ -827,8 +847,9 @@ def _fixed_step_run(N: int, T: float = 2.0):
             K[i] = np.linalg.solve(E, b)
         ynew = yi + K[-1]
         for s in (0.25, 0.5, 0.75):
-            out = np.empty(2)
-            rs.dense(y, ynew, K.copy(), s, out)
+            out, D = np.empty(2), np.empty((3, 2))  # the kernel's two dense pieces
+            rs.dense_coefficients(K, D[0], D[1], D[2])
+            rs.dense_at(y, ynew, D[0], D[1], D[2], s, out)
             dense_err = max(dense_err, float(np.abs(out - u(t + s * h)).max()))
         t, y = t + h, ynew
     return float(np.abs(y - u(T)).max()), dense_err

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 
+import numba
 import numpy as np
 import pytest
 from hypothesis import given
@@ -43,7 +44,7 @@ from flowdivider.physics import (
     stribeck_level_slope,
 )
 from flowdivider.simulation import fast, rosenbrock
-from test_fast_core import _random_model_points, _standard_setup
+from test_fast_core import _random_model_points, _standard_setup, grouped_integrator
 
 
 def _central(f, x, h):
@@ -136,12 +137,13 @@ def test_stop_and_cylinder_slopes_are_the_derivatives(x, v):
 
 
 # ---------------------------------------------------------------- the model's Jacobian
-def _scaled_difference_jacobian(y, p, u):
-    """Central differences of the Python model, scaled: ``J_ij s_j / s_i``."""
+def _scaled_difference_jacobian(y, p, u, steps=None):
+    """Central differences of the Python model, scaled: ``J_ij s_j / s_i`` (``steps``:
+    the absolute step per state, default 1e-6 of the state or its scale)."""
     S = model.STATE_SCALE
     J = np.empty((model.N_STATES, model.N_STATES))
     for j in range(model.N_STATES):
-        h = 1e-6 * max(abs(y[j]), S[j])
+        h = 1e-6 * max(abs(y[j]), S[j]) if steps is None else steps[j]
         a, b = y.copy(), y.copy()
         a[j] += h
         b[j] -= h
@@ -187,17 +189,17 @@ def test_model_jacobian_matches_central_differences_everywhere():
     assert checked > 250
 
 
+@numba.njit(cache=True)
+def _compiled_jacobian(y, p, u):
+    J = np.empty((model.N_STATES, model.N_STATES))
+    fast.model_jac(0.0, y, p, u, np.empty(model.N_OUTPUTS), J)
+    return J
+
+
 def test_compiled_jacobian_equals_python_jacobian():
     """The integrator's ``model_jac`` is ``model_jacobian`` compiled: the same numbers to
     a few ulp (numba may contract a product into a fused multiply-add)."""
-    import numba
-
-    @numba.njit
-    def compiled(y, p, u):
-        J = np.empty((model.N_STATES, model.N_STATES))
-        fast.model_jac(0.0, y, p, u, np.empty(model.N_OUTPUTS), J)
-        return J
-
+    compiled = _compiled_jacobian
     for y, p, u in _random_model_points(5, 30):
         J = np.empty((model.N_STATES, model.N_STATES))
         model_jacobian(y, p, u, J)
@@ -209,9 +211,7 @@ def test_analytic_jacobian_integrates_like_the_difference_one():
     difference (accurate to ~sqrt(eps)): the same run within the integrator's own
     error (rtol 1e-6), the step pattern within a few steps, a third of the model
     calls."""
-    grouped = rosenbrock.make_integrator(fast.model_rhs, model.N_STATES, model.N_INPUTS,
-                                         model.N_OUTPUTS, key=fast.VALVE_KEY,
-                                         name="grouped model", sparsity=model.JAC_PATTERN)
+    grouped = grouped_integrator()
     s = _standard_setup(ValveDesign())
     kw = dict(atol=fast.DEFAULT_ATOL, jscale=model.STATE_SCALE)
     a = rosenbrock.integrate(fast.MODEL_INTEGRATOR, s["y0"], s["p"], s["segs"], s["t_out"],
@@ -222,3 +222,73 @@ def test_analytic_jacobian_integrates_like_the_difference_one():
     dev = np.abs(a.Y - b.Y) / (fast.DEFAULT_ATOL + 1e-6 * np.abs(b.Y))
     assert dev.max() < 10.0  # within ten tolerance units of each other
     assert a.n_fev < 0.6 * b.n_fev
+
+
+def _edge_points():
+    """The regimes the random points never reach, built on purpose: a spool with no
+    friction level at all (``F_c = F_s = 0``, no seals: LuGre's ``g = 0``, the force is
+    0 whatever ``z``), a spool pressed far past its stop into the end chamber's volume
+    floor (``V_b`` clipped), one cylinder only, and a stuck spool (``|v| < v_eps``:
+    its differences need a step far below ``v_eps``).  ``(name, y, p, u, steps)``."""
+    from dataclasses import replace
+
+    d = ValveDesign()
+    y, p, u = next(iter(_random_model_points(3, 1)))
+    p = model.build_params(d)
+    p[model.P_DF2] = 0.0
+    u = np.array([1e-3, 0.5, 2e-6, 2e-6, 0.0, 0.0, 0.0, 0.0])
+    y = np.zeros(model.N_STATES)
+    y[model.S_PS:model.S_PB2 + 1] = (8e6, 6e6, 6.1e6, 4e6, 4.1e6, 7e6, 7.1e6)
+    y[model.S_X], y[model.S_V], y[model.S_Z] = 2e-4, 3e-3, 1e-7
+    S = model.STATE_SCALE
+    default = 1e-6 * np.maximum(np.abs(y), S)
+    pts = []
+    p0 = model.build_params(replace(d, F_c=0.0, F_s=0.0, shaft_ends=0))
+    assert p0[model.P_FC] + p0[model.P_FSEAL] == 0.0
+    pts.append(("no friction level", y.copy(), p0, u, None))
+    yv = y.copy()
+    yv[model.S_X] = 1.5 * p[model.P_VB0] / p[model.P_AE1]  # far past the stop
+    pts.append(("volume floor", yv, p, u, None))
+    p1 = model.set_cylinders(p, A_c=(1e-3, 1.2e-3), mass=(50.0, 60.0), B=(100.0, 80.0),
+                             F_c=(50.0, 40.0), stroke=0.5, y0=0.01)
+    p1[model.P_AC2] = 0.0
+    y1 = y.copy()
+    y1[model.S_Y1], y1[model.S_YD1] = 0.1, 0.05
+    pts.append(("one cylinder", y1, p1, u, None))
+    ys = y.copy()
+    ys[model.S_V] = 3e-10  # stuck: below v_eps = 1e-9 m/s
+    st = default.copy()
+    st[model.S_V] = 1e-13  # for the friction rows' v column only (see the test)
+    pts.append(("stuck", ys, p, u, st))
+    return pts
+
+
+def _worst(Ja, Jn):
+    """The largest difference of each entry over its row's largest scaled entry, the
+    pistons' rows weighted by 1e-2 (their stop's round-off, see the random test)."""
+    row = np.maximum(np.abs(Jn).max(axis=1, keepdims=True), 1e-300)
+    err = np.abs(Ja - Jn) / row
+    err[[model.S_YD1, model.S_YD2]] *= 1e-2
+    return np.unravel_index(err.argmax(), err.shape), err.max()
+
+
+@pytest.mark.parametrize("case", range(4))
+def test_model_jacobian_in_the_regimes_random_points_miss(case):
+    name, y, p, u, steps = _edge_points()[case]
+    S = model.STATE_SCALE
+    J = np.empty((model.N_STATES, model.N_STATES))
+    model_jacobian(y, p, u, J)
+    Ja = J * S[None, :] / S[:, None]
+    Jn = _scaled_difference_jacobian(y, p, u)
+    if steps is not None:  # stuck: |v|_eps bends over 1e-9 m/s, so the friction rows'
+        # v column needs a step far below it (the other rows are linear in v, and a
+        # step that small would only add round-off to them)
+        fine = _scaled_difference_jacobian(y, p, u, steps)
+        Jn[[model.S_V, model.S_Z], model.S_V] = fine[[model.S_V, model.S_Z], model.S_V]
+    where, worst = _worst(Ja, Jn)
+    assert worst < 1e-6, (name, where, worst)
+    assert not np.any(J[~model.JAC_PATTERN])
+    if name == "no friction level":
+        assert J[model.S_V, model.S_Z] == 0.0 and J[model.S_Z, model.S_Z] == 0.0
+    if name == "volume floor":
+        assert J[model.S_PB1, model.S_X] == 0.0 or J[model.S_PB2, model.S_X] == 0.0

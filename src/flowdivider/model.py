@@ -65,7 +65,8 @@ STATE_SCALE = np.array([1e-3, 1e-2] + [1e6] * 7 + [1e-6] + [1e6, 1e6] + [0.1] * 
 #: equations of :func:`model_eval` (docs/model.md Sec. 5): the spool's acceleration sees
 #: every pressure but Ps and the load lags; each chamber its own neighbours; z only v and
 #: itself.  A superset of the entries any state or parameter can make nonzero (tested in
-#: tests/test_fast_core.py); the compiled integrator groups independent columns with it.
+#: tests/test_fast_core.py); the analytic Jacobian (model_jacobian.py) writes nothing
+#: outside it (tested), and an integrator built with ``sparsity=`` groups columns with it.
 JAC_PATTERN = np.zeros((16, 16), dtype=bool)
 for _row, _cols in (
     (S_X, (S_V,)),                                        # dx/dt = v

@@ -4,12 +4,13 @@ r"""The analytic Jacobian ``d(dy/dt)/dy`` of the dynamic model (:func:`model.mod
 term, in the same order and with the same names, using the derivative of each physics
 primitive written beside it (``*_slope`` in :mod:`flowdivider.physics`).  It is what the
 compiled Rodas5P integrator uses at every step instead of forward differences: one call
-of about the cost of two model evaluations instead of nine (the column groups of
+of about the cost of one model evaluation instead of nine (the column groups of
 :data:`~flowdivider.model.JAC_PATTERN`), and exact rather than accurate to ``sqrt(eps)``
-(docs/model.md Sec. 11).  ``tests/test_model_jacobian.py`` checks every entry against
-central differences of ``model_eval`` over random states of every regime (stops, stuck
-and sliding friction, cylinders, a conventional divider) and that its nonzeros stay
-inside ``JAC_PATTERN``.
+(docs/model.md Sec. 11).  It is one long function on purpose: it follows ``model_eval``
+line by line, so that a change to one is easy to carry to the other.
+``tests/test_model_jacobian.py`` checks every entry against central differences of
+``model_eval`` over random states of every regime (stops, stuck and sliding friction,
+cylinders, a conventional divider) and that its nonzeros stay inside ``JAC_PATTERN``.
 
 Rows ``i`` of the chambers are ``dP_i/dt = (beta / V_i) N_i`` with ``N_i`` the net inflow
 (paper Eq. 5; Merritt 1967 Eq. 3-43), so ``d/dy_j = (beta / V_i) dN_i/dy_j - (beta /
@@ -141,7 +142,8 @@ def model_jacobian(y, p, u, J):
     ons = p[m.P_ON_STOPS]
     J[m.S_V, m.S_X] = (dfx + ons * sfx) * mi
     J[m.S_V, m.S_V] = (-onf * p[m.P_SIG1] * dzv - p[m.P_ON_DAMP] * p[m.P_BV] + ons * sfv) * mi
-    J[m.S_V, m.S_Z] = -onf * (p[m.P_SIG0] + p[m.P_SIG1] * dzz) * mi
+    if g > 0.0:  # without any friction level the force is 0 whatever z (model_eval)
+        J[m.S_V, m.S_Z] = -onf * (p[m.P_SIG0] + p[m.P_SIG1] * dzz) * mi
     # ---- bristle: dz/dt = on_fric zdot
     J[m.S_Z, m.S_V] = onf * dzv
     J[m.S_Z, m.S_Z] = onf * dzz

@@ -52,8 +52,7 @@ def orifice_flow_slope(cda, dp, rho, p_cr):
     r"""``d orifice_flow / d dp`` [m^3/(s Pa)], the derivative of :func:`orifice_flow`:
 
     .. math::
-        \frac{\partial Q}{\partial \Delta p} = C_d A \sqrt{2/
-ho}\;
+        \frac{\partial Q}{\partial \Delta p} = C_d A \sqrt{2/\rho}\;
             \frac{\Delta p^2/2 + p_{cr}^2}{(\Delta p^2 + p_{cr}^2)^{5/4}}
 
     positive everywhere; ``C_d A sqrt(2/rho) / sqrt(p_cr)`` at ``dp = 0`` and ``Q / (2 dp)``

@@ -295,15 +295,6 @@ def dense_at(y, ynew, D0, D1, D2, s, out):
 
 
 @register_jitable
-def dense(y, ynew, K, s, out):
-    """The continuous output of order 4 at ``s = (t - t_n)/h`` in [0, 1] (:data:`H`)."""
-    n = y.size
-    D = np.empty((3, n))
-    dense_coefficients(K, D[0], D[1], D[2])
-    dense_at(y, ynew, D[0], D[1], D[2], s, out)
-
-
-@register_jitable
 def dense_rows(t_out, io, t, h, tn, y, ynew, K, Yo, D0, D1, D2):
     """Dense output rows for the outputs ``t_out[io:]`` up to ``tn`` of the step
     ``[t, t + h]``; returns the next output index.  The coefficients are formed once per

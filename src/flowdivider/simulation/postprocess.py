@@ -103,9 +103,10 @@ def _check_shapes(m_runs: int, n: int, Y: np.ndarray, OUT: np.ndarray, UU: np.nd
     too, else the spool speed only)."""
     from flowdivider.errors import ParameterError
 
-    y_width = max(m.S_V, *_STATE_COLUMNS) + 1 if states else m.S_V + 1
-    for name, a, width in (("Y", Y, y_width), ("OUT", OUT, max(m.O_QL1, m.O_QL2) + 1),
-                           ("UU", UU, m.U_QS + 1)):
+    c = _CORE_COLUMNS  # the widths from the very columns the core reads
+    y_width = int(max(c[3:]) if states else c[3]) + 1
+    for name, a, width in (("Y", Y, y_width), ("OUT", OUT, int(max(c[0], c[1])) + 1),
+                           ("UU", UU, int(c[2]) + 1)):
         if np.ndim(a) != 3 or a.shape[:2] != (m_runs, n) or a.shape[2] < width:
             raise ParameterError(f"{name} has shape {np.shape(a)}; ({m_runs}, {n}, >= "
                                  f"{width}) is needed for {m_runs} runs on a grid of {n} "

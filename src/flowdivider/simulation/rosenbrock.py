@@ -4,11 +4,12 @@ tabulated inputs.
 It knows nothing of the valve: :func:`make_integrator` compiles it for any
 ``register_jitable`` right-hand side ``rhs(t, y, p, u, out, dy)`` whose inputs ``u`` are
 piecewise linear in time (tables of :class:`flowdivider.scenarios.signals.Segment`,
-interpolated by :func:`flowdivider.scenarios.signals.interp_inputs`, the interpolator the
-scipy reference uses too).  Everything that runs per step is compiled: the
-finite-difference Jacobian, the LU, the stages, the error norm, the step-size
-controller and the dense output.  Python only validates the arguments, packs the
-segments into flat arrays (:mod:`flowdivider.simulation._packing`) and wraps the results.
+interpolated by :func:`flowdivider.scenarios.signals.interp_inputs`, the interpolator
+the scipy reference uses too).  Everything that runs per step is compiled: the Jacobian
+(the problem's analytic one, ``jac=``, or finite differences), the LU, the stages, the
+error norm, the step-size controller and the dense output.  Python only validates the
+arguments, packs the segments into flat arrays (:mod:`flowdivider.simulation._packing`)
+and wraps the results.
 
 Method
 ------
@@ -30,12 +31,16 @@ solution is the last stage's argument plus ``k_8``), and ``k_8`` is the error es
 Steinebach built Rodas5P to keep its order on stiff problems where Rodas4 (``rodas.f``,
 this module's method until December 2026) drops to order 1 (Prothero-Robinson); on the
 standard test it takes 30 % fewer step attempts than Rodas4 at the same tolerance, with
-half the error (docs/model.md Sec. 11).  ``J`` is a forward-difference Jacobian with
-perturbation ``sqrt(eps) max(|y_j|, jscale_j)``, recomputed at every step (Rosenbrock
-methods need the exact Jacobian for their order).  ``df/dt`` is a forward difference
-in ``t`` taken only where the inputs ramp (unless the problem is declared
-``time_dependent``).  Steps never cross an input-table knot: inside a segment the inputs
-are linear between knots, so the right-hand side is smooth over every step.
+half the error (docs/model.md Sec. 11).  ``J`` is recomputed at every step (Rosenbrock
+methods need the exact Jacobian for their order): the problem's own ``jac`` (the
+valve's, :mod:`flowdivider.model_jacobian`), or else a forward-difference Jacobian with
+perturbation ``sqrt(eps) max(|y_j|, jscale_j)`` (one difference per group of
+structurally independent columns with ``sparsity=``).  States after the ``n_active``
+leading ones that the caller declares inert are left out of the step's arithmetic.
+``df/dt`` is a forward difference in ``t`` taken only where the inputs ramp (unless the
+problem is declared ``time_dependent``).  Steps never cross an input-table knot: inside
+a segment the inputs are linear between knots, so the right-hand side is smooth over
+every step.
 
 Step size: Hairer's error norm ``sqrt(mean((err_i / (atol_i + rtol max(|y_i|,
 |y_new_i|)))^2))`` and the predictive (Gustafsson) controller of ``rodas.f`` with the
@@ -655,7 +660,9 @@ def _n_active(n_active, m: int, n: int) -> np.ndarray:
     if na.dtype.kind not in "iu" or na.ndim > 1 or (na.ndim == 1 and na.size != m):
         raise ParameterError(f"n_active must be a whole number or one per design ({m}), "
                              f"got {n_active!r}")
-    na = np.ascontiguousarray(np.broadcast_to(na, (m,)), dtype=np.int64)
+    # a writable copy always (a broadcast view is read-only: another kernel type, and a
+    # second compile that the prebuilt cache would not cover)
+    na = np.array(np.broadcast_to(na, (m,)), dtype=np.int64)
     if np.any(na < 1) or np.any(na > n):
         raise ParameterError(f"n_active must be in [1, {n}] (the states), got {n_active!r}")
     return na
