@@ -8,9 +8,10 @@ Measures, on this machine:
   median of 31 repeats each, after compilation) and their ratios: the fastest is
   timeit's rule for a shared machine, the medians show the spread;
 * a batch of 1000 designs (a +-5 % Monte Carlo sample around Table 3) through
-  ``simulate_batch`` against 1000 reference runs (the reference's median time per
-  design on a subsample of the same designs, times 1000: running 1000 reference runs
-  would take ~10 minutes and measure nothing new);
+  ``simulate_batch`` (the fastest of three) against 1000 reference runs (the
+  reference's median time per design on a subsample of the same designs, each design's
+  faster of two runs, times 1000: running 1000 reference runs would take ~10 minutes
+  and measure nothing new);
 * peak memory (resident set) of a process that runs the batch;
 * a fresh machine's first run (empty compile cache; the fastest of three, all three
   printed) and the first call in a fresh process with the cache warm;
@@ -68,9 +69,13 @@ def _child_batch(n: int) -> dict:
 
     designs = _sample(n)
     simulate_batch(designs[:4])  # compile / load cache
-    res, wall = _timed(simulate_batch, designs)
+    walls = []
+    for _ in range(3):  # the fastest of three, as for the single runs (timeit's rule)
+        res, wall = _timed(simulate_batch, designs)
+        walls.append(wall)
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
-    return {"wall": wall, "ok": int(res.ok.sum()), "n": n, "peak_rss": peak}
+    return {"wall": min(walls), "walls": walls, "ok": int(res.ok.sum()), "n": n,
+            "peak_rss": peak}
 
 
 def _fresh_compile() -> tuple[float, bool]:
@@ -142,8 +147,8 @@ def main() -> None:
     # reference per design on a subsample of the batch's designs
     sub = _sample(a.batch)[: a.ref_sample]
     per = []
-    for dd in sub:
-        per.append(_timed(simulate, dd, sc, backend="scipy")[1])
+    for dd in sub:  # each design's faster of two runs (this machine has slow phases)
+        per.append(min(_timed(simulate, dd, sc, backend="scipy")[1] for _ in range(2)))
     t_ref_design = float(np.median(per))
     child = subprocess.run([sys.executable, __file__, "--child", str(a.batch)],
                            capture_output=True, text=True, check=True)
@@ -160,10 +165,11 @@ def main() -> None:
          f"{a.repeats}", f"{t_fast * 1e3:.2f} ms ({med_fast * 1e3:.2f} ms)"),
         ("speed-up, one standard test (fastest; medians)",
          f"{t_ref / t_fast:.0f}x ({med_ref / med_fast:.0f}x)"),
-        (f"batch of {b['n']} designs, fast path ({b['ok']} ok)", f"{b['wall']:.2f} s "
-         f"({b['n'] / b['wall']:.0f} designs/s)"),
-        (f"{b['n']} reference runs (median {t_ref_design * 1e3:.0f} ms x {b['n']})",
-         f"{t_ref_design * b['n']:.0f} s"),
+        (f"batch of {b['n']} designs, fast path ({b['ok']} ok), fastest of 3",
+         f"{b['wall']:.2f} s ({', '.join(f'{w:.2f}' for w in b['walls'])} s; "
+         f"{b['n'] / b['wall']:.0f} designs/s)"),
+        (f"{b['n']} reference runs (median over {len(per)} of the designs, each the faster "
+         f"of 2: {t_ref_design * 1e3:.0f} ms, x {b['n']})", f"{t_ref_design * b['n']:.0f} s"),
         ("speed-up, batch against reference runs", f"{t_ref_design * b['n'] / b['wall']:.0f}x"),
         ("peak memory of the batch process (RSS)", f"{b['peak_rss'] / 2**20:.0f} MiB"),
         ("first run on a fresh machine (empty compile cache: compile + run), fastest of 3",
