@@ -73,11 +73,12 @@ def model_sources() -> list[Path]:
 
 def core_sources() -> list[Path]:
     """The files of the generic compiled core that every kernel inlines: this module,
-    the linear algebra, the Rosenbrock (Rodas5P) pieces and integrator and the one input
-    interpolator (``scenarios/signals.py``)."""
+    the linear algebra, the Rosenbrock (Rodas5P) pieces, kernel factories and integrator
+    and the one input interpolator (``scenarios/signals.py``)."""
     sim = _PKG / "simulation"
     return [sim / "_jit.py", sim / "_linalg.py", sim / "_rosenbrock_steps.py",
-            sim / "rosenbrock.py", _PKG / "scenarios" / "signals.py"]
+            sim / "_rosenbrock_kernel.py", sim / "rosenbrock.py",
+            _PKG / "scenarios" / "signals.py"]
 
 
 def valve_sources() -> list[Path]:

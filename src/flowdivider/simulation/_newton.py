@@ -33,7 +33,7 @@ from flowdivider.model import (
 from flowdivider.simulation._jit import source_key, stamp, tag, tagged, valve_sources
 from flowdivider.simulation._linalg import copy_to, lu_factor, lu_solve, max_abs, sum_squares
 from flowdivider.simulation._packing import as_rows
-from flowdivider.simulation.rosenbrock import SQRT_EPS
+from flowdivider.simulation._rosenbrock_steps import SQRT_EPS
 from flowdivider.steady import (
     N_Z,
     N_ZP,

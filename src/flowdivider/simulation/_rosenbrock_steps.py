@@ -20,6 +20,9 @@ from flowdivider.simulation._linalg import copy_to, lu_factor_lead, lu_solve_lea
 #: entries of the info vector the kernel writes for each run
 I_STATUS, I_TFAIL, I_HFAIL, I_NACC, I_NREJ, I_NJAC, I_NFEV, I_KEY = range(8)
 N_INFO = 8
+#: the outcome codes the kernel writes (``rosenbrock.Status``; plain ints: numba freezes
+#: them into the kernels as constants)
+ST_OK, ST_UNDERFLOW, ST_MAX_STEPS, ST_NONFINITE = range(4)
 
 # ---------------------------------------------------------------- Rodas5P coefficients
 # G. Steinebach, "Construction of Rosenbrock-Wanner method Rodas5P and numerical
