@@ -114,7 +114,7 @@ def stamp(key):
 
 
 #: the line on stderr while the compiled core builds (a cold numba cache)
-COMPILE_NOTICE = ("flowdivider: compiling the simulation core (once, up to about 10 s; later "
+COMPILE_NOTICE = ("flowdivider: compiling the simulation core (once, up to about 15 s; later "
                   "runs load it from the cache) ...")
 
 #: called once per process, with the dispatcher, when the first disk-cached flowdivider
