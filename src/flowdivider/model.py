@@ -3,7 +3,7 @@
 :func:`model_eval` is the whole right-hand side: unpack the state, the algebraic
 relations (flows, forces), the derivatives.  It is a plain Python/numpy function
 (the ``scipy`` reference backend calls it directly) that numba can also compile
-(``register_jitable``; the ``fast`` backend), so both backends integrate the same
+(``jitable``; the ``fast`` backend), so both backends integrate the same
 equations by construction.  Every equation is listed with its source in
 ``docs/model.md``; the layout and signs are those of the design reconstruction:
 
@@ -30,10 +30,10 @@ import math
 from dataclasses import dataclass, fields
 
 import numpy as np
-from numba.extending import register_jitable
 
 from flowdivider.design import ValveDesign
 from flowdivider.fluid import DEFAULT_OIL, RATED_TEMPERATURE
+from flowdivider.jitable import jitable
 from flowdivider.physics import (
     annular_leakage_conductance,
     cylinder_friction,
@@ -341,7 +341,7 @@ def set_cylinders(p: np.ndarray, A_c: tuple[float, float], mass: tuple[float, fl
     return q
 
 
-@register_jitable
+@jitable
 def load_flows_at(y, p, u):
     """The load flows ``(Q_L1, Q_L2)`` [m^3/s] at the state ``y``, parameters ``p`` and
     inputs ``u``: each load orifice ``A_L`` to its back-pressure ``P_c`` (paper Eq. 2,
@@ -356,7 +356,7 @@ def load_flows_at(y, p, u):
     return QL1, QL2
 
 
-@register_jitable
+@jitable
 def model_eval(y, p, u, dy, out):
     """Evaluate the model: fill ``dy`` (d state/dt) and ``out`` (algebraic outputs).
 

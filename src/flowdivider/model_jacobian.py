@@ -24,9 +24,9 @@ Units: ``J[i, j]`` is in (unit of ``dy_i/dt``) per (unit of ``y_j``), SI.
 from __future__ import annotations
 
 import numpy as np
-from numba.extending import register_jitable
 
 from flowdivider import model as m
+from flowdivider.jitable import jitable
 from flowdivider.physics import (
     cylinder_friction_slope,
     lugre_bristle_rate_slopes,
@@ -45,7 +45,7 @@ from flowdivider.physics import (
 __all__ = ["model_jacobian"]
 
 
-@register_jitable
+@jitable
 def _chamber_row(J, i, c, dc_col, dc, N):
     """Finish row ``i`` of a chamber: ``J[i, :] *= c`` (the rows were filled with
     ``dN/dy``), then the volume's term ``N dc/dy_dc_col`` (``dc_col < 0``: none)."""
@@ -55,7 +55,7 @@ def _chamber_row(J, i, c, dc_col, dc, N):
         J[i, dc_col] += N * dc
 
 
-@register_jitable
+@jitable
 def model_jacobian(y, p, u, J):
     """Fill ``J`` (m.N_STATES, m.N_STATES) with ``d(dy/dt)/dy`` of :func:`model_eval` at the
     state ``y``, parameters ``p`` and inputs ``u`` (every entry is written)."""
@@ -225,7 +225,7 @@ def model_jacobian(y, p, u, J):
                        p[m.P_BC2], p[m.P_FCC2], p[m.P_VCC], half, p[m.P_KCS], p[m.P_CCS])
 
 
-@register_jitable
+@jitable
 def _cylinder_rows(J, iy, iyd, ipl, ys, yd, Ac, mc, B, Fc, vc, half, kcs, ccs):
     """Rows ``dy/dt = yd`` and Newton's law of one cylinder's piston (``ys``: its
     travel from the stroke's centre [m])."""

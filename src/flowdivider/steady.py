@@ -15,10 +15,10 @@ import functools
 import math
 
 import numpy as np
-from numba.extending import register_jitable
 
 from flowdivider import model as m
 from flowdivider.errors import ParameterError, SolverError
+from flowdivider.jitable import jitable
 from flowdivider.model import P_ALEAK as P_ALEAK_
 from flowdivider.model import P_AO1 as P_AO1_
 from flowdivider.model import P_AO2 as P_AO2_
@@ -179,7 +179,7 @@ class SteadyState:
         return {k: getattr(self, k) for k in keys}
 
 
-@register_jitable
+@jitable
 def _ideal_guess_core(p, u, z):
     """Fill ``z`` = (x, Ps, Pa1, Pa2, PL1, PL2, Pb1, Pb2, yd1, yd2) from the ideal model
     (Eqs. 1-6) and the load laws: the ideal branch flows, their load and fixed-orifice
@@ -270,7 +270,7 @@ F_SCALE_PRESSURE = 1e5
 Q_SCALE_MIN = 1e-6
 
 
-@register_jitable
+@jitable
 def equilibrium_state(zs, y):
     """Write the unknowns ``zs`` (scaled, see :data:`Z_SCALE`) into the state ``y``:
     ``x = zs_0 X_SCALE``, ``Ps .. Pb2 = zs_1..7 P_SCALE``; the bristle deflection ``z`` is
@@ -284,13 +284,13 @@ def equilibrium_state(zs, y):
     y[m.S_YD2] = zs[9] * YD_SCALE
 
 
-@register_jitable
+@jitable
 def equilibrium_residual(zs, p, u, friction_offset, y, dy, out, r):
     r"""Scaled residual of the static equilibrium (spool at rest, pressures constant).
 
     The one residual both static solvers use: :func:`static_equilibrium` (MINPACK,
     from Python) and the compiled Newton of
-    :func:`flowdivider.simulation.fast.equilibrium_fast` (``register_jitable``).
+    :func:`flowdivider.simulation.fast.equilibrium_fast` (``jitable``).
     The state ``y`` is ``zs`` unscaled (``x = zs_0 X_SCALE``, the seven pressures
     ``zs_i P_SCALE``) with the rest of ``y`` as the caller set it (``v = 0`` and
     ``Pc1, Pc2`` at their commanded values); then, from :func:`flowdivider.model.model_eval`,

@@ -7,7 +7,7 @@ the settling time and the drift of the error), written as scalar loops so that o
 record costs microseconds instead of a hundred numpy calls (the Python
 post-processing of a run was longer than its compiled integration).
 
-Every function is ``register_jitable``: compiled into :func:`metric_core` (and
+Every function is ``jitable``: compiled into :func:`metric_core` (and
 :func:`trapezoid_integral`, ``metrics.integrate``), plain Python when called from
 Python.  Units: times [s], flows [m^3/s], volumes [m^3].
 """
@@ -16,8 +16,8 @@ from __future__ import annotations
 
 import numpy as np
 from numba import njit
-from numba.extending import register_jitable
 
+from flowdivider.jitable import jitable
 from flowdivider.simulation._jit import source_key, stamp, tag, tagged
 
 __all__ = ["COLUMNS", "interp_at", "metric_core", "trapezoid_integral", "trapezoid_weights"]
@@ -34,7 +34,7 @@ COLUMNS = ("q_l1ss", "q_l2ss", "qs_ss", "ecu", "vs", "settling_time", "ecudy", "
 N_COLUMNS = len(COLUMNS)
 
 
-@register_jitable
+@jitable
 def _first_after(t, x):
     """``np.searchsorted(t, x, side="right")``: the number of samples ``<= x``."""
     lo, hi = 0, t.size
@@ -47,7 +47,7 @@ def _first_after(t, x):
     return lo
 
 
-@register_jitable
+@jitable
 def _bracket(t, x):
     """The interval ``j`` (``t[j] <= x < t[j+1]``, clipped to ``0..n-2``) and the
     weight of ``t[j+1]`` in the linear interpolation at ``x``."""
@@ -55,14 +55,14 @@ def _bracket(t, x):
     return j, (x - t[j]) / (t[j + 1] - t[j])
 
 
-@register_jitable
+@jitable
 def interp_at(t, y, x):
     """``np.interp(x, t, y)`` for ``t[0] <= x <= t[-1]`` (linear between samples)."""
     j, f = _bracket(t, x)
     return y[j] + f * (y[j + 1] - y[j])
 
 
-@register_jitable
+@jitable
 def trapezoid_weights(t, a, b, w):
     """Fill ``w`` (n,) so that ``y @ w`` is the trapezoid integral of the samples
     ``y(t)`` over ``[a, b]`` with the integrand at ``a`` and ``b`` interpolated: each
@@ -102,7 +102,7 @@ def trapezoid_weights(t, a, b, w):
     w[j + 1] += w_b * f
 
 
-@register_jitable
+@jitable
 def _dot(a, b):
     s = 0.0
     for i in range(a.size):
@@ -110,7 +110,7 @@ def _dot(a, b):
     return s
 
 
-@register_jitable
+@jitable
 def _settling(tp, ep, thr):
     """Settling time [s after ``tp[0]``] and Eq. 12's integral up to it for the error
     ``ep`` at ``tp`` (from the step on): the last time ``|ep| > thr``, interpolated to
@@ -138,7 +138,7 @@ def _settling(tp, ep, thr):
     return tb - tp[0], cum + 0.5 * (e0 + e0 + frac * (e1 - e0)) * (tb - tp[jj])
 
 
-@register_jitable
+@jitable
 def _drift(tp, ep, ws, t_end):
     """Change of ``ep`` over ``[ws, t_end]`` from its least-squares straight line, the
     window opened by the point interpolated at ``ws`` [unit of ``ep``]."""

@@ -1,6 +1,6 @@
 """Physics primitives of spool valves: small pure functions, vectorised over numpy arrays.
 
-Each function is also callable from numba-compiled code (``register_jitable``), so
+Each function is also callable from numba-compiled code (``jitable``), so
 the dynamic model written with them serves both the reference (plain Python/numpy)
 and the compiled backend from one definition.
 

@@ -5,8 +5,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba.extending import register_jitable
 
+from flowdivider.jitable import jitable
 from flowdivider.physics.smooth import (
     smooth_ramp,
     smooth_ramp_slope,
@@ -15,7 +15,7 @@ from flowdivider.physics.smooth import (
 )
 
 
-@register_jitable
+@jitable
 def flow_force(cd, cv, jet_angle, area, dp):
     r"""Steady flow (Bernoulli) force of the jet through a spool orifice.
 
@@ -44,7 +44,7 @@ def flow_force(cd, cv, jet_angle, area, dp):
     return 2.0 * cd * cv * np.cos(jet_angle) * area * dp
 
 
-@register_jitable
+@jitable
 def stribeck_level(v, F_c, F_s, v_s):
     r"""Steady-sliding friction level of the Stribeck curve, ``g(v) > 0`` [N].
 
@@ -57,13 +57,13 @@ def stribeck_level(v, F_c, F_s, v_s):
     return F_c + (F_s - F_c) * np.exp(-((v / v_s) ** 2))
 
 
-@register_jitable
+@jitable
 def stribeck_level_slope(v, F_c, F_s, v_s):
     """``d stribeck_level / dv = -2 v / v_s^2 (F_s - F_c) exp(-(v/v_s)^2)`` [N s/m]."""
     return -2.0 * v / (v_s * v_s) * (F_s - F_c) * math.exp(-((v / v_s) ** 2))
 
 
-@register_jitable
+@jitable
 def lugre_bristle_rate(v, z, g, sigma0, v_eps):
     r"""Bristle deflection rate of the LuGre friction model [m/s].
 
@@ -86,7 +86,7 @@ def lugre_bristle_rate(v, z, g, sigma0, v_eps):
     return v - sigma0 * abs_v * z / g
 
 
-@register_jitable
+@jitable
 def lugre_bristle_rate_slopes(v, z, g, dg, sigma0, v_eps):
     r"""Partial derivatives ``(d zdot/dv [-], d zdot/dz [1/s])`` of
     :func:`lugre_bristle_rate`, given the Stribeck level ``g`` and its slope ``dg =
@@ -103,7 +103,7 @@ def lugre_bristle_rate_slopes(v, z, g, dg, sigma0, v_eps):
             -sigma0 * abs_v / g)
 
 
-@register_jitable
+@jitable
 def lugre_force(z, dz, sigma0, sigma1):
     r"""LuGre friction force ``F = sigma0 z + sigma1 dz/dt`` [N] (opposes the motion).
 
@@ -115,7 +115,7 @@ def lugre_force(z, dz, sigma0, sigma1):
     return sigma0 * z + sigma1 * dz
 
 
-@register_jitable
+@jitable
 def stop_force(x, v, x_stop, k_stop, c_stop, eps):
     r"""Spring-damper end stops at ``+-x_stop``.
 
@@ -136,7 +136,7 @@ def stop_force(x, v, x_stop, k_stop, c_stop, eps):
     return -k_stop * pen - c_stop * v * contact
 
 
-@register_jitable
+@jitable
 def stop_force_slopes(x, v, x_stop, k_stop, c_stop, eps):
     """Partial derivatives ``(dF/dx [N/m], dF/dv [N s/m])`` of :func:`stop_force`."""
     dpen = smooth_ramp_slope(x - x_stop, eps) + smooth_ramp_slope(-x - x_stop, eps)
@@ -145,7 +145,7 @@ def stop_force_slopes(x, v, x_stop, k_stop, c_stop, eps):
     return -k_stop * dpen - c_stop * v * dcontact, -c_stop * contact
 
 
-@register_jitable
+@jitable
 def cylinder_friction(yd, B, F_c, v_c):
     r"""Friction of a cylinder's piston and rod seals, viscous plus regularised Coulomb.
 
@@ -174,7 +174,7 @@ def cylinder_friction(yd, B, F_c, v_c):
     return B * yd + F_c * np.tanh(yd / v_c)
 
 
-@register_jitable
+@jitable
 def cylinder_friction_slope(yd, B, F_c, v_c):
     """``d cylinder_friction / d yd = B + F_c (1 - tanh^2(yd/v_c)) / v_c`` [N s/m]."""
     th = math.tanh(yd / v_c)

@@ -6,10 +6,11 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from numba.extending import register_jitable
+
+from flowdivider.jitable import jitable
 
 
-@register_jitable
+@jitable
 def groove_conductance(b, h_g, L, mu):
     r"""Laminar conductance of a shallow rectangular duct.
 
@@ -39,7 +40,7 @@ def groove_conductance(b, h_g, L, mu):
     return b * h_g**3 / (12.0 * mu * L) * (1.0 - 0.63 * h_g / b)
 
 
-@register_jitable
+@jitable
 def resistive_flow(dp, R, k):
     r"""Flow through a laminar resistance in series with local (entry/exit) losses.
 
@@ -73,7 +74,7 @@ def resistive_flow(dp, R, k):
     return 2.0 * dp / (R + np.sqrt(R * R + 4.0 * k * np.abs(dp)))
 
 
-@register_jitable
+@jitable
 def resistive_flow_slope(dp, R, k):
     r"""``d resistive_flow / d dp`` [m^3/(s Pa)], the derivative of :func:`resistive_flow`:
 

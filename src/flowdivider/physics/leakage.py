@@ -3,10 +3,11 @@
 from __future__ import annotations
 
 import numpy as np
-from numba.extending import register_jitable
+
+from flowdivider.jitable import jitable
 
 
-@register_jitable
+@jitable
 def annular_leakage_conductance(r, delta, L, mu, ecc):
     r"""Conductance of an annular clearance of a spool land, with eccentricity.
 

@@ -5,10 +5,11 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba.extending import register_jitable
+
+from flowdivider.jitable import jitable
 
 
-@register_jitable
+@jitable
 def orifice_flow(cda, dp, rho, p_cr):
     r"""Turbulent orifice flow, regularised through zero pressure drop.
 
@@ -40,14 +41,14 @@ def orifice_flow(cda, dp, rho, p_cr):
     return cda * np.sqrt(2.0 / rho) * dp / np.sqrt(np.sqrt(dp * dp + p_cr * p_cr))
 
 
-@register_jitable
+@jitable
 def orifice_flow_per_area(dp, rho, p_cr):
     r"""``orifice_flow / (C_d A) = sqrt(2/rho) dp / (dp^2 + p_cr^2)^(1/4)`` [m/s]: the
     flow's derivative with respect to ``C_d A`` (it is linear in it)."""
     return math.sqrt(2.0 / rho) * dp / math.sqrt(math.sqrt(dp * dp + p_cr * p_cr))
 
 
-@register_jitable
+@jitable
 def orifice_flow_slope(cda, dp, rho, p_cr):
     r"""``d orifice_flow / d dp`` [m^3/(s Pa)], the derivative of :func:`orifice_flow`:
 
@@ -63,7 +64,7 @@ def orifice_flow_slope(cda, dp, rho, p_cr):
             / (s * math.sqrt(math.sqrt(s))))
 
 
-@register_jitable
+@jitable
 def notch_area_fraction(F):
     r"""Normalised area of a circular segment cut from a semicircular notch.
 
@@ -88,7 +89,7 @@ def notch_area_fraction(F):
     return np.maximum(seg, 0.0) / (np.pi / 2.0)
 
 
-@register_jitable
+@jitable
 def notch_area(h, R_n, n, A_leak):
     r"""Open area of ``n`` semicircular notches of radius ``R_n`` at opening ``h``.
 
@@ -114,7 +115,7 @@ def notch_area(h, R_n, n, A_leak):
     return n * (np.pi * R_n * R_n / 2.0) * notch_area_fraction(h / R_n) + A_leak
 
 
-@register_jitable
+@jitable
 def notch_area_slope(h, R_n, n):
     r"""``d notch_area / dh`` [m], the derivative of :func:`notch_area`:
 

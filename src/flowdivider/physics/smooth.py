@@ -9,34 +9,35 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba.extending import register_jitable
+
+from flowdivider.jitable import jitable
 
 
-@register_jitable
+@jitable
 def smooth_abs(z, eps):
     """``sqrt(z^2 + eps^2)``: |z| smoothed over a width ``eps`` (same unit as z)."""
     return np.sqrt(z * z + eps * eps)
 
 
-@register_jitable
+@jitable
 def smooth_ramp(z, eps):
     """``0.5 (z + sqrt(z^2 + eps^2))``: max(z, 0) smoothed over ``eps``."""
     return 0.5 * (z + np.sqrt(z * z + eps * eps))
 
 
-@register_jitable
+@jitable
 def smooth_step(z, eps):
     """``0.5 (1 + tanh(z/eps))``: the unit step smoothed over ``eps``."""
     return 0.5 * (1.0 + np.tanh(z / eps))
 
 
-@register_jitable
+@jitable
 def smooth_ramp_slope(z, eps):
     """``d smooth_ramp / dz = 0.5 (1 + z / sqrt(z^2 + eps^2))`` [-]."""
     return 0.5 * (1.0 + z / math.sqrt(z * z + eps * eps))
 
 
-@register_jitable
+@jitable
 def smooth_step_slope(z, eps):
     """``d smooth_step / dz = 0.5 (1 - tanh^2(z/eps)) / eps`` [1/unit of z]."""
     th = math.tanh(z / eps)

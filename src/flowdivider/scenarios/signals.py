@@ -14,9 +14,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from numba.extending import register_jitable
 
 from flowdivider.errors import ParameterError
+from flowdivider.jitable import jitable
 from flowdivider.validate import finite, finite_array, positive
 
 
@@ -206,13 +206,13 @@ def segments(signals: Sequence[Signal], t_end: float, t_start: float = 0.0) -> l
     return out
 
 
-@register_jitable
+@jitable
 def interp_inputs(t: float, T: np.ndarray, U: np.ndarray, u: np.ndarray) -> None:
     """Fill ``u`` with the inputs at ``t`` by linear interpolation in a segment table.
 
     The one input interpolator of both backends: the scipy reference calls it from
     Python, the compiled integrator and the compiled output series inline it
-    (``register_jitable``), so both integrate bitwise the same inputs.
+    (``jitable``), so both integrate bitwise the same inputs.
 
     Parameters
     ----------

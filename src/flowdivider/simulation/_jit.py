@@ -34,7 +34,8 @@ from collections.abc import Callable, Iterable
 from pathlib import Path
 
 from numba.core import event as _numba_event
-from numba.extending import register_jitable
+
+from flowdivider.jitable import jitable
 
 __all__ = ["COMPILE_NOTICE", "combine_keys", "core_sources", "install_compile_notice",
            "model_sources", "source_key", "stamp", "tag", "tagged", "valve_sources"]
@@ -76,7 +77,7 @@ def core_sources() -> list[Path]:
     the linear algebra, the Rosenbrock (Rodas5P) pieces, kernel factories and integrator
     and the one input interpolator (``scenarios/signals.py``)."""
     sim = _PKG / "simulation"
-    return [sim / "_jit.py", sim / "_linalg.py", sim / "_rosenbrock_steps.py",
+    return [_PKG / "jitable.py", sim / "_jit.py", sim / "_linalg.py", sim / "_rosenbrock_steps.py",
             sim / "_rosenbrock_kernel.py", sim / "rosenbrock.py",
             _PKG / "scenarios" / "signals.py"]
 
@@ -106,7 +107,7 @@ def tagged(suffix: str, decorator: Callable) -> Callable:
     return wrap
 
 
-@register_jitable
+@jitable
 def stamp(key):
     """No-op that returns ``key``.  Calling it from a kernel makes ``key`` a closure
     variable of that kernel, which numba hashes into the cache key."""

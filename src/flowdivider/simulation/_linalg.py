@@ -1,19 +1,20 @@
 """Small dense linear algebra for the compiled core, in scalar loops.
 
-``@register_jitable``: compiled into the kernels that call them (and plain Python when
-called from Python).  Scalar loops compile much faster than numba's array expressions
-and LAPACK bindings, and the systems are tiny (the valve has 11 states).
+``@jitable`` (:mod:`flowdivider.jitable`): compiled into the kernels that call them (and
+plain Python when called from Python).  Scalar loops compile much faster than numba's
+array expressions and LAPACK bindings, and the systems are tiny (the valve has 11 states).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba.extending import register_jitable
+
+from flowdivider.jitable import jitable
 
 __all__ = ["all_finite", "copy_to", "fill", "lu_factor", "lu_solve", "max_abs", "sum_squares"]
 
 
-@register_jitable
+@jitable
 def lu_factor(A, piv):
     """In-place LU factorisation with partial pivoting (Doolittle), ``P A = L U``.
 
@@ -30,7 +31,7 @@ def lu_factor(A, piv):
     return lu_factor_lead(A, piv, A.shape[0])
 
 
-@register_jitable
+@jitable
 def lu_factor_lead(A, piv, n):
     """:func:`lu_factor` of the leading ``n x n`` block of ``A`` (the rest untouched)."""
     for k in range(n):
@@ -59,13 +60,13 @@ def lu_factor_lead(A, piv, n):
     return True
 
 
-@register_jitable
+@jitable
 def lu_solve(A, piv, b):
     """Solve ``A x = b`` in place in ``b`` with the factors of :func:`lu_factor`."""
     lu_solve_lead(A, piv, b, A.shape[0])
 
 
-@register_jitable
+@jitable
 def lu_solve_lead(A, piv, b, n):
     """:func:`lu_solve` with the factors of :func:`lu_factor_lead` (``b[:n]``)."""
     for k in range(n):
@@ -86,7 +87,7 @@ def lu_solve_lead(A, piv, b, n):
         b[i] = s / A[i, i]
 
 
-@register_jitable
+@jitable
 def copy_to(src, dst):
     """``dst[i] = src[i]`` for 1-D arrays of one length.
 
@@ -96,14 +97,14 @@ def copy_to(src, dst):
         dst[i] = src[i]
 
 
-@register_jitable
+@jitable
 def fill(a, value):
     """``a[i] = value`` for every entry of a 1-D array."""
     for i in range(a.size):
         a[i] = value
 
 
-@register_jitable
+@jitable
 def all_finite(a):
     """Whether every entry of the 1-D array ``a`` is finite."""
     for i in range(a.size):
@@ -112,7 +113,7 @@ def all_finite(a):
     return True
 
 
-@register_jitable
+@jitable
 def max_abs(a):
     """``max |a_i|`` of a 1-D array; NaN if any entry is NaN (unlike the builtin
     ``max``, which drops a NaN argument), 0 if empty."""
@@ -125,7 +126,7 @@ def max_abs(a):
     return r
 
 
-@register_jitable
+@jitable
 def sum_squares(a):
     """``sum a_i^2`` of a 1-D array."""
     s = 0.0

@@ -4,16 +4,16 @@
 scipy's MINPACK in :func:`flowdivider.steady.static_equilibrium` and the compiled
 Newton here (for the initial states of the fast backend and of batches), so the two
 solve the same equations by construction.  Newton with a forward-difference Jacobian
-and a backtracking (Armijo) line search, in scalar loops (``register_jitable``).
+and a backtracking (Armijo) line search, in scalar loops (``jitable``).
 """
 
 from __future__ import annotations
 
 import numba
 import numpy as np
-from numba.extending import register_jitable
 
 from flowdivider.errors import ParameterError
+from flowdivider.jitable import jitable
 from flowdivider.model import (
     N_INPUTS,
     N_OUTPUTS,
@@ -52,7 +52,7 @@ ARMIJO = 1e-4
 MAX_HALVINGS = 40
 
 
-@register_jitable
+@jitable
 def _start(y_guess, u, y, z):
     """The iteration's state ``y`` (the guess with ``v = 0`` and ``Pc1, Pc2`` at the
     commanded values) and its scaled unknowns ``z``."""
@@ -67,7 +67,7 @@ def _start(y_guess, u, y, z):
     z[9] = y[S_YD2] / YD_SCALE
 
 
-@register_jitable
+@jitable
 def _jacobian(z, p, u, y, dy, out, r, r2, Jz):
     """``Jz = d r / d z`` by forward differences (step ``sqrt(eps) max(|z_j|, 1)``)."""
     for j in range(N_Z):
@@ -81,7 +81,7 @@ def _jacobian(z, p, u, y, dy, out, r, r2, Jz):
             Jz[i, j] = (r2[i] - r[i]) / dj
 
 
-@register_jitable
+@jitable
 def _line_search(z, dz, nrm, p, u, y, dy, out, zt, r2):
     """Backtrack ``zt = z + lam dz`` (``lam = 1, 1/2, ...``) until the squared residual
     norm falls below ``(1 - ARMIJO lam) nrm``; ``(found, that norm)``, ``r2`` its residual."""
@@ -97,7 +97,7 @@ def _line_search(z, dz, nrm, p, u, y, dy, out, zt, r2):
     return False, nrm
 
 
-@register_jitable
+@jitable
 def newton(y_guess, p, u, tol, max_iter, y_out):
     """Damped Newton on :func:`flowdivider.steady.equilibrium_residual` (no friction
     offset) from ``y_guess``; the last iterate's state into ``y_out``.  Returns whether

@@ -13,8 +13,8 @@ from __future__ import annotations
 
 import numba
 import numpy as np
-from numba.extending import register_jitable
 
+from flowdivider.jitable import jitable
 from flowdivider.scenarios.signals import interp_inputs
 from flowdivider.simulation._jit import stamp, tagged
 from flowdivider.simulation._linalg import all_finite, copy_to, fill
@@ -93,7 +93,7 @@ def stage_functions(rhs, suffix: str, groups: np.ndarray | None, mask: np.ndarra
 
     Each unpacks the :data:`Work` fields it uses into locals first: the loops then
     index plain arrays (no reference counting of tuple members inside them)."""
-    jit = tagged(suffix, register_jitable)
+    jit = tagged(suffix, jitable)
     analytic = jac is not None
     dense = groups is None
     if dense:  # placeholders numba can type (never read)
@@ -240,7 +240,7 @@ def stage_functions(rhs, suffix: str, groups: np.ndarray | None, mask: np.ndarra
 def segment_function(rhs, suffix: str, start, jacobian, step):
     """The compiled step loop over one segment."""
 
-    @tagged(suffix, register_jitable)
+    @tagged(suffix, jitable)
     def segment(t0, t1, T, U, p, w, o, t_out, io, Yo, info, na):
         """Integrate ``w.y`` from ``t0`` to ``t1``; ``(status, next output index)``."""
         y, ynew, K, f0, u, out = w.y, w.ynew, w.K, w.f0, w.u, w.out
@@ -305,28 +305,10 @@ def segment_function(rhs, suffix: str, start, jacobian, step):
 def kernel_function(suffix: str, segment, n_out: int, key: float, cache: bool):
     """The compiled entry point over designs ``lo..hi-1`` (releases the GIL)."""
 
-    @tagged(suffix, register_jitable)
-    def solve_one(y0, p, segt, segK, segT, segU, nseg, t_out, o, Yo, info, wf, wK, wJ, wE,
-                  wi, na):
-        fill(info, 0.0)
-        info[I_TFAIL] = np.nan
-        info[I_HFAIL] = np.nan
-        w = work_views(wf, wK, wJ, wE, wi, y0, segU.shape[2], n_out)
-        io = fill_rows(t_out, 0, segt[0, 0], w.y, Yo)
-        status = ST_OK
-        for s in range(nseg):
-            K = segK[s]
-            status, io = segment(segt[s, 0], segt[s, 1], segT[s, :K], segU[s, :K, :], p, w,
-                                 o, t_out, io, Yo, info, na)
-            if status != ST_OK:
-                break
-        if status != ST_OK:
-            fill(w.y, np.nan)  # the rows after a failure
-        io = fill_rows(t_out, io, np.inf, w.y, Yo)
-        info[I_STATUS] = status
-        info[I_KEY] = stamp(key)
-
-    # _nrt=False: no reference counting (and no allocation) inside; see work_views
+    # _nrt=False: no reference counting (and no allocation) inside; see work_views.
+    # One function for the loop over designs and one design's segments: every level of
+    # compiled calls costs a build of everything below it (numba finalises each
+    # function whole), so the orchestration is not split further.
     @tagged(suffix, numba.njit(cache=cache, nogil=True, error_model="numpy", _nrt=False))
     def kernel(lo, hi, Y0, P, segt, segK, segT, segU, nseg, t_out, rtol, atol, jscale,
                max_steps, h_max, tdep, Yout, info, NA, wf, wK, wJ, wE, wi):
@@ -334,8 +316,24 @@ def kernel_function(suffix: str, segment, n_out: int, key: float, cache: bool):
         ms = segt.shape[0]
         for d in range(lo, hi):
             ds = d if ms > 1 else 0
-            solve_one(Y0[d], P[d], segt[ds], segK[ds], segT[ds], segU[ds], nseg[ds],
-                      t_out, o, Yout[d], info[d], wf, wK, wJ, wE, wi, NA[d])
-        stamp(key)
+            inf, Yo = info[d], Yout[d]
+            fill(inf, 0.0)
+            inf[I_TFAIL] = np.nan
+            inf[I_HFAIL] = np.nan
+            w = work_views(wf, wK, wJ, wE, wi, Y0[d], segU.shape[3], n_out)
+            io = fill_rows(t_out, 0, segt[ds, 0, 0], w.y, Yo)
+            status = ST_OK
+            for s in range(nseg[ds]):
+                K = segK[ds, s]
+                status, io = segment(segt[ds, s, 0], segt[ds, s, 1], segT[ds, s, :K],
+                                     segU[ds, s, :K, :], P[d], w, o, t_out, io, Yo, inf,
+                                     NA[d])
+                if status != ST_OK:
+                    break
+            if status != ST_OK:
+                fill(w.y, np.nan)  # the rows after a failure
+            io = fill_rows(t_out, io, np.inf, w.y, Yo)
+            inf[I_STATUS] = status
+            inf[I_KEY] = stamp(key)
 
     return kernel

@@ -2,7 +2,7 @@
 
 Coefficients (Steinebach, *BIT Numer. Math.* 63, 2023; the digits of OrdinaryDiffEq.jl's
 ``Rodas5PTableau``), the controller constants, the work-array layout and the
-``register_jitable`` step pieces (starting step, iteration matrix, error norm,
+``jitable`` step pieces (starting step, iteration matrix, error norm,
 step-size controller, dense output).  See :mod:`flowdivider.simulation.rosenbrock`
 for the method; it assembles these.
 """
@@ -13,8 +13,8 @@ import math
 from collections import namedtuple
 
 import numpy as np
-from numba.extending import register_jitable
 
+from flowdivider.jitable import jitable
 from flowdivider.simulation._linalg import copy_to, lu_factor_lead, lu_solve_lead
 
 #: entries of the info vector the kernel writes for each run
@@ -103,7 +103,7 @@ def work_arrays(n: int, n_in: int, n_out: int) -> tuple[np.ndarray, ...]:
             np.empty((n, n)), np.zeros(n, dtype=np.int64))
 
 
-@register_jitable
+@jitable
 def work_views(wf, K, J, E, wi, y0, n_in, n_out):
     """:data:`Work` from the buffers of :func:`work_arrays` (views into ``wf``), set up
     for a fresh run: ``y``, ``ynew`` and ``ytmp`` hold a copy of ``y0``; ``ft``, ``u``,
@@ -136,7 +136,7 @@ def work_views(wf, K, J, E, wi, y0, n_in, n_out):
     return Work(y, ynew, f0, ft, ftmp, ytmp, b, K, J, E, piv, u, out)
 
 
-@register_jitable
+@jitable
 def initial_step_trial(y, f0, atol, rtol, span):
     """Hairer's starting step, first part (*Solving ODEs I*, Sec. II.4): the explicit
     Euler trial step ``h0`` [s] and ``d1 = ||f0||`` in the weighted RMS norm."""
@@ -156,7 +156,7 @@ def initial_step_trial(y, f0, atol, rtol, span):
     return h0, d1
 
 
-@register_jitable
+@jitable
 def initial_step(y, f0, f1, atol, rtol, h0, d1, span, h_max):
     """Hairer's starting step, second part: ``d2 = ||f(t+h0, y+h0 f0) - f0|| / h0``
     (``f1`` is the first argument), then ``h = (0.01/max(d1, d2))^(1/5)`` for the
@@ -178,7 +178,7 @@ def initial_step(y, f0, f1, atol, rtol, h0, d1, span, h_max):
     return min(100.0 * h0, h, span, h_max)
 
 
-@register_jitable
+@jitable
 def leading_block(J, na):
     """The size ``k`` of the leading block of ``J[:na, :na]``: rows ``k..na-1`` have
     nothing off the diagonal (states that depend on themselves alone, placed last by
@@ -193,7 +193,7 @@ def leading_block(J, na):
     return k
 
 
-@register_jitable
+@jitable
 def iteration_matrix(J, h, E, piv, na):
     r"""``E = I/(gamma h) - J`` over the ``na`` moving states (:func:`work_views`: the
     inert ones after them never enter it) and the LU of its leading block; returns
@@ -217,7 +217,7 @@ def iteration_matrix(J, h, E, piv, na):
     return k if lu_factor_lead(E, piv, k) else -1
 
 
-@register_jitable
+@jitable
 def solve_stage(E, piv, k, b, na):
     """Solve ``E x = b`` over the ``na`` moving states in place with
     :func:`iteration_matrix`'s factors: the trailing states first (``x_i = b_i /
@@ -234,7 +234,7 @@ def solve_stage(E, piv, k, b, na):
     lu_solve_lead(E, piv, b, k)
 
 
-@register_jitable
+@jitable
 def solution_and_error(y, y_last, K, atol, rtol, ynew, na):
     """``ynew = y_last + k_8`` (stiffly accurate: the last stage's argument plus its
     stage) and Hairer's error norm of ``k_8``, the estimate
@@ -250,7 +250,7 @@ def solution_and_error(y, y_last, K, atol, rtol, ynew, na):
     return math.sqrt(err / n)
 
 
-@register_jitable
+@jitable
 def controller(h, err, first, reject, hold, errold):
     """The step-size controller of rodas.f with Gustafsson's predictive step.
 
@@ -273,7 +273,7 @@ def controller(h, err, first, reject, hold, errold):
     return hnew, False, h, max(1e-2, err)
 
 
-@register_jitable
+@jitable
 def dense_coefficients(K, D0, D1, D2):
     """The step's dense-output coefficients ``D_r = sum_j H[r, j] k_j`` (:data:`H`)."""
     for i in range(D0.size):
@@ -289,7 +289,7 @@ def dense_coefficients(K, D0, D1, D2):
         D2[i] = d2
 
 
-@register_jitable
+@jitable
 def dense_at(y, ynew, D0, D1, D2, s, out):
     """``y(s) = (1 - s) y + s (y_new + (1 - s) (D_0 + s (D_1 + s D_2)))`` at ``s`` in [0, 1]."""
     s1 = 1.0 - s
@@ -297,7 +297,7 @@ def dense_at(y, ynew, D0, D1, D2, s, out):
         out[i] = y[i] * s1 + s * (ynew[i] + s1 * (D0[i] + s * (D1[i] + s * D2[i])))
 
 
-@register_jitable
+@jitable
 def dense_rows(t_out, io, t, h, tn, y, ynew, K, Yo, D0, D1, D2):
     """Dense output rows for the outputs ``t_out[io:]`` up to ``tn`` of the step
     ``[t, t + h]``; returns the next output index.  The coefficients are formed once per
@@ -314,7 +314,7 @@ def dense_rows(t_out, io, t, h, tn, y, ynew, K, Yo, D0, D1, D2):
     return io
 
 
-@register_jitable
+@jitable
 def fill_rows(t_out, io, t, y, Yo):
     """Rows ``Yo[io:]`` for the outputs at or before ``t`` get ``y``; the next index."""
     while io < t_out.size and t_out[io] <= t:
@@ -323,7 +323,7 @@ def fill_rows(t_out, io, t, y, Yo):
     return io
 
 
-@register_jitable
+@jitable
 def next_knot(T, kn, t):
     """Index of the first table knot after ``t`` (from ``kn`` on; the last one at most)."""
     while kn < T.size - 1 and T[kn] <= t:
@@ -331,7 +331,7 @@ def next_knot(T, kn, t):
     return kn
 
 
-@register_jitable
+@jitable
 def inputs_ramp(U, kn):
     """Whether any input changes between knots ``kn - 1`` and ``kn``."""
     for j in range(U.shape[1]):
@@ -340,7 +340,7 @@ def inputs_ramp(U, kn):
     return False
 
 
-@register_jitable
+@jitable
 def record_failure(info, t, h):
     """Write the time and step size of a failure into ``info``."""
     info[I_TFAIL] = t

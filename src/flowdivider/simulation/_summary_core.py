@@ -22,8 +22,8 @@ from pathlib import Path
 
 import numpy as np
 from numba import njit
-from numba.extending import register_jitable
 
+from flowdivider.jitable import jitable
 from flowdivider.simulation._jit import source_key, stamp, tag, tagged
 
 __all__ = ["COLUMNS", "MEANS", "N_COLUMNS", "STATE_COLUMNS", "drift_rows", "readonly_c",
@@ -48,7 +48,7 @@ N_COLUMNS = len(COLUMNS)
 C_FINITE, C_DRIFT, C_SE, C_VMAX, C_PTP, C_MONO, C_QSMIN = range(2 * _NM, N_COLUMNS)
 
 
-@register_jitable
+@jitable
 def _drift_se(t, e, lo, hi, horizon):
     """``projected_drift`` of one row: ``(|s| horizon, SE(s) horizon)`` of the
     least-squares slope ``s`` of ``e[lo:hi]`` over ``t[lo:hi]`` (ordinary least squares,

@@ -28,9 +28,9 @@ from pathlib import Path
 
 import numba
 import numpy as np
-from numba.extending import register_jitable
 
 from flowdivider.errors import ParameterError
+from flowdivider.jitable import jitable
 from flowdivider.model import (
     N_INPUTS,
     N_OUTPUTS,
@@ -103,14 +103,14 @@ DEFAULT_ATOL = 1e-6 * STATE_SCALE
 VALVE_KEY = source_key(valve_sources())
 
 
-@register_jitable
+@jitable
 def model_rhs(t, y, p, u, out, dy):
     """The valve model in the integrator's form ``rhs(t, y, p, u, out, dy)``
     (autonomous: time enters only through the inputs ``u``)."""
     model_eval(y, p, u, dy, out)
 
 
-@register_jitable
+@jitable
 def model_jac(t, y, p, u, out, J):
     """The valve model's analytic Jacobian in the integrator's form ``jac(t, y, p, u,
     out, J)`` (:func:`flowdivider.model_jacobian.model_jacobian`)."""

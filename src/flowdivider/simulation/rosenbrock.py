@@ -2,10 +2,11 @@ r"""A generic compiled Rosenbrock (Rodas5P) integrator (numba) for stiff ODEs wi
 tabulated inputs.
 
 It knows nothing of the valve: :func:`make_integrator` compiles it for any
-``register_jitable`` right-hand side ``rhs(t, y, p, u, out, dy)`` whose inputs ``u`` are
-piecewise linear in time (tables of :class:`flowdivider.scenarios.signals.Segment`,
-interpolated by :func:`flowdivider.scenarios.signals.interp_inputs`, the interpolator
-the scipy reference uses too).  Everything that runs per step is compiled: the Jacobian
+``jitable`` (or ``register_jitable``) right-hand side ``rhs(t, y, p, u, out, dy)``
+whose inputs ``u`` are piecewise linear in time (tables of
+:class:`flowdivider.scenarios.signals.Segment`, interpolated by
+:func:`flowdivider.scenarios.signals.interp_inputs`, the interpolator the scipy
+reference uses too).  Everything that runs per step is compiled: the Jacobian
 (the problem's analytic one, ``jac=``, or finite differences), the LU, the stages, the
 error norm, the step-size controller and the dense output.  Python only validates the
 arguments, packs the segments into flat arrays (:mod:`flowdivider.simulation._packing`)
@@ -56,7 +57,7 @@ Layout: the stages, the Jacobian and the segment loop call ``rhs`` and are there
 made per right-hand side by :func:`make_integrator` (closures, renamed and cache-stamped
 by :mod:`flowdivider.simulation._jit`, from the factories of
 :mod:`flowdivider.simulation._rosenbrock_kernel`); the coefficients and every piece that
-does not call ``rhs`` are module-level ``register_jitable`` functions in
+does not call ``rhs`` are module-level ``jitable`` functions in
 :mod:`flowdivider.simulation._rosenbrock_steps`.  This module checks, packs, runs and
 reports.
 """
@@ -172,7 +173,7 @@ def make_integrator(rhs, n_states: int, n_inputs: int, n_out: int = 1, *,
 
     Parameters
     ----------
-    rhs : register_jitable function
+    rhs : jitable (or register_jitable) function
         ``rhs(t, y, p, u, out, dy)``: fill ``dy`` with ``dy/dt`` at time ``t`` [s],
         state ``y``, parameters ``p`` and inputs ``u`` (length ``n_inputs``, interpolated
         by the kernel in the segment's table by ``interp_inputs``); ``out`` (length
@@ -196,7 +197,7 @@ def make_integrator(rhs, n_states: int, n_inputs: int, n_out: int = 1, *,
         perturbs whole groups of structurally independent columns at once
         (:func:`column_groups`): the same matrix for fewer ``rhs`` calls (and the
         integrator's ``n_states`` is then fixed).  Default: dense, one call per state.
-    jac : register_jitable function, optional
+    jac : jitable (or register_jitable) function, optional
         ``jac(t, y, p, u, out, J)``: fill ``J`` (n_states, n_states) with the exact
         ``d rhs / d y`` (every entry).  It replaces the finite differences (``sparsity``
         is then unused); ``df/dt`` stays a forward difference where the inputs ramp.
