@@ -113,25 +113,27 @@ def test_compile_notice_only_on_a_cold_cache(tmp_path):
 
 @pytest.mark.slow
 def test_cold_cache_builds_the_integrator_in_a_second_process(tmp_path):
-    """A fresh numba cache: the first ``simulate`` starts a helper process that builds
-    the integrator kernel while this process compiles the rest; this process then
+    """A fresh numba cache: the first ``simulate`` finds no kernel in the cache and
+    starts a helper process that builds the integrator kernel while this process
+    compiles the rest; this process then
     loads the kernel from the cache (a cache hit, no compile of its own) and gives the
     same result as a warm process.  A second process finds everything cached."""
     code = ("from flowdivider.simulation.run import simulate; "
-            "from flowdivider.simulation import fast; r = simulate(); "
-            "k = fast.MODEL_INTEGRATOR.kernel; "
+            "from flowdivider.simulation import fast; c = fast._kernel_in_cache(); "
+            "r = simulate(); k = fast.MODEL_INTEGRATOR.kernel; "
             "print(sum(k.stats.cache_hits.values()), sum(k.stats.cache_misses.values()), "
-            "repr(r.metrics['ess_percent']))")
+            "repr(r.metrics['ess_percent']), c)")
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
     env.pop("FLOWDIVIDER_PRECOMPILE_CHILD", None)
     first = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                            text=True, timeout=900)
     second = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                             text=True, timeout=900)
-    hits, misses, ess = first.stdout.split()
+    hits, misses, ess, cached = first.stdout.split()
     assert (hits, misses) == ("1", "0"), first.stderr  # loaded: the helper built it
+    assert cached == "False"  # the look into the cache before anything compiled
     assert "compiling the simulation core" in first.stderr
-    assert second.stdout.split() == ["1", "0", ess]
+    assert second.stdout.split() == ["1", "0", ess, "True"]
     assert "compiling the simulation core" not in second.stderr
     from flowdivider.simulation.run import simulate
 
@@ -146,15 +148,20 @@ def test_parallel_build_starts_only_for_a_fast_simulation_on_a_cold_cache(monkey
 
     started = []
 
-    def fresh(cores: int = 2, built: bool = False) -> None:
+    def fresh(cores: int = 2, built: bool = False, index=None) -> None:
+        """``index``: what the kernel's cache index holds (None: no cache to look at)."""
         started.clear()
         monkeypatch.setattr(fast.subprocess, "Popen", lambda *a, **k: started.append(a))
         for name, value in (("_helper_started", False), ("_helper", None),
-                            ("_cold_cache", False), ("_integration_expected", False)):
+                            ("_cold_cache", False), ("_integration_expected", False),
+                            ("_probed", False)):
             monkeypatch.setattr(fast, name, value)
         monkeypatch.setattr(fast, "_usable_cores", lambda: cores)
-        monkeypatch.setattr(fast, "MODEL_INTEGRATOR", SimpleNamespace(
-            kernel=SimpleNamespace(signatures=["built"] if built else [])))
+        kernel = SimpleNamespace(signatures=["built"] if built else [])
+        if index is not None:
+            kernel._cache = SimpleNamespace(_cache_file=SimpleNamespace(
+                _load_index=lambda: index))
+        monkeypatch.setattr(fast, "MODEL_INTEGRATOR", SimpleNamespace(kernel=kernel))
         monkeypatch.delenv(fast.PRECOMPILE_ENV, raising=False)
 
     fresh()
@@ -179,5 +186,11 @@ def test_parallel_build_starts_only_for_a_fast_simulation_on_a_cold_cache(monkey
     monkeypatch.setenv(fast.PRECOMPILE_ENV, "1")  # inside the helper
     fast.expect_integration()
     fast._on_cold_cache()
+    assert started == []
+    fresh(index={})  # the cache has no kernel: the first simulation starts it at once
+    fast.expect_integration()
+    assert len(started) == 1
+    fresh(index={"entry": "data"})  # the kernel is cached: no helper, no compile event
+    fast.expect_integration()
     assert started == []
     fresh()  # leave no fake helper behind

@@ -97,22 +97,25 @@ def _line_search(z, dz, nrm, p, u, y, dy, out, zt, r2):
     return False, nrm
 
 
+#: floats of one Newton's work buffer (``y, dy, out, z, r, r2, zt, dz``)
+N_WORK = 2 * N_STATES + N_OUTPUTS + 5 * N_Z
+
+
 @jitable
-def newton(y_guess, p, u, tol, max_iter, y_out):
+def newton(y_guess, p, u, tol, max_iter, y_out, wf, Jz, piv):
     """Damped Newton on :func:`flowdivider.steady.equilibrium_residual` (no friction
     offset) from ``y_guess``; the last iterate's state into ``y_out``.  Returns whether
-    every scaled residual fell below ``tol``."""
-    y = np.empty(N_STATES)
-    z = np.empty(N_Z)
+    every scaled residual fell below ``tol``.
+
+    ``wf`` (:data:`N_WORK`,), ``Jz`` (N_Z, N_Z) and ``piv`` (N_Z,) int64 are scratch
+    space of the caller's: nothing is allocated here (each array type numba allocates
+    is one more compiled function on a fresh machine's first run)."""
+    n, no = N_STATES, N_OUTPUTS
+    y, dy, out = wf[:n], wf[n:2 * n], wf[2 * n:2 * n + no]
+    k = 2 * n + no
+    z, r, r2 = wf[k:k + N_Z], wf[k + N_Z:k + 2 * N_Z], wf[k + 2 * N_Z:k + 3 * N_Z]
+    zt, dz = wf[k + 3 * N_Z:k + 4 * N_Z], wf[k + 4 * N_Z:k + 5 * N_Z]
     _start(y_guess, u, y, z)
-    dy = np.empty(N_STATES)
-    out = np.empty(N_OUTPUTS)
-    r = np.empty(N_Z)
-    r2 = np.empty(N_Z)
-    zt = np.empty(N_Z)
-    dz = np.empty(N_Z)
-    Jz = np.empty((N_Z, N_Z))
-    piv = np.zeros(N_Z, dtype=np.int64)
     equilibrium_residual(z, p, u, 0.0, y, dy, out, r)
     nrm = sum_squares(r)
     for _ in range(max_iter):
@@ -141,9 +144,9 @@ def _build(key: float):
     suffix = tag("equilibrium newton", key)
 
     @tagged(suffix, numba.njit(cache=True, nogil=True, error_model="numpy"))
-    def equilibrium_kernel(Yg, P, Ub, tol, max_iter, Yout, okv):
+    def equilibrium_kernel(Yg, P, Ub, tol, max_iter, Yout, okv, wf, Jz, piv):
         for d in range(Yg.shape[0]):
-            okv[d] = newton(Yg[d], P[d], Ub[d], tol, max_iter, Yout[d])
+            okv[d] = newton(Yg[d], P[d], Ub[d], tol, max_iter, Yout[d], wf, Jz, piv)
         stamp(key)
 
     @tagged(suffix, numba.njit(cache=True, error_model="numpy"))
@@ -195,7 +198,8 @@ def equilibrium_fast_batch(Yg: np.ndarray, P: np.ndarray, Ubatch: np.ndarray,
         raise ParameterError(f"tol = {tol!r} must be > 0")
     Y = np.empty((m, N_STATES))
     ok = np.zeros(m, dtype=np.bool_)
-    _equilibrium_kernel(Yg, P, Ub, tol, int(max_iter), Y, ok)
+    _equilibrium_kernel(Yg, P, Ub, tol, int(max_iter), Y, ok, np.empty(N_WORK),
+                        np.empty((N_Z, N_Z)), np.zeros(N_Z, dtype=np.int64))
     return Y, ok
 
 

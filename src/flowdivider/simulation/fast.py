@@ -125,7 +125,7 @@ MODEL_INTEGRATOR = make_integrator(model_rhs, N_STATES, N_INPUTS, N_OUTPUTS, key
 # ---------------------------------------------------------------- a cold cache, in parallel
 #: set in the helper process that builds the integrator kernel (it starts no helper)
 PRECOMPILE_ENV = "FLOWDIVIDER_PRECOMPILE_CHILD"
-#: longest wait for the helper [s] (its build takes ~10 s); past it this process
+#: longest wait for the helper [s] (its build takes ~9 s); past it this process
 #: stops it and compiles the kernel itself
 PRECOMPILE_WAIT = 60.0
 _build_lock = threading.RLock()
@@ -133,6 +133,7 @@ _helper: subprocess.Popen | None = None  # the running helper, if any
 _helper_started = False  # at most one helper per process
 _cold_cache = False  # a flowdivider kernel has been compiled here (the cache was cold)
 _integration_expected = False  # a fast simulation has started in this process
+_probed = False  # expect_integration has looked into the cache
 
 
 def precompile_kernel() -> None:
@@ -183,12 +184,13 @@ def start_parallel_build() -> None:
     The integrator is the largest compile (about half of the core) and numba compiles
     one function at a time per process, so on two cores the first run on a fresh
     machine takes about half the time of the sum.  Started only when both hold: the
-    cache is cold (:func:`_on_cold_cache`) and a fast simulation has begun
-    (:func:`expect_integration`), so a command that never integrates (``stability``,
-    ``metrics``) starts none; at most once per process, never inside the helper, never
-    on a single core or without an interpreter to run, and not once the kernel is
-    built.  A helper that fails or is too slow only costs the time (the kernel is then
-    compiled here); one still running at exit is stopped (:func:`_stop_helper`).
+    cache is cold (:func:`_kernel_in_cache` or :func:`_on_cold_cache`) and a fast
+    simulation has begun (:func:`expect_integration`), so a command that never
+    integrates (``stability``, ``metrics``) starts none; at most once per process, never
+    inside the helper, never on a single core or without an interpreter to run, and not
+    once the kernel is built. A helper that fails or is too slow only costs the time
+    (the kernel is then compiled here); one still running at exit is stopped
+    (:func:`_stop_helper`).
     """
     global _helper, _helper_started
     if _helper_started or os.environ.get(PRECOMPILE_ENV) or not sys.executable \
@@ -201,7 +203,10 @@ def start_parallel_build() -> None:
         # the helper imports this very package, wherever it was imported from
         root = str(Path(__file__).resolve().parents[2])
         path = os.pathsep.join(filter(None, (root, os.environ.get("PYTHONPATH"))))
-        env = dict(os.environ, **{PRECOMPILE_ENV: "1", "PYTHONPATH": path})
+        # numba colours the message of every overload it tries and rejects while typing
+        # (tens of thousands in this build); its documented switch turns that off
+        env = dict(os.environ, **{PRECOMPILE_ENV: "1", "PYTHONPATH": path,
+                                  "NUMBA_DISABLE_ERROR_MESSAGE_HIGHLIGHTING": "1"})
         try:
             _helper = subprocess.Popen(
                 [sys.executable, "-c",
@@ -223,11 +228,30 @@ def _on_cold_cache(dispatcher: object = None) -> None:
         start_parallel_build()
 
 
+def _kernel_in_cache() -> bool | None:
+    """Whether numba's disk cache holds the integrator kernel (its index file exists
+    and matches the source), read without compiling anything; None when that cannot
+    be told (the private layout of numba's cache differs)."""
+    try:
+        return bool(MODEL_INTEGRATOR.kernel._cache._cache_file._load_index())
+    except Exception:  # noqa: BLE001 - only a head start: the compile event still tells
+        return None
+
+
 def expect_integration() -> None:
     """A fast simulation begins (``simulate``, ``simulate_batch`` with the fast
-    backend): if the cache is known to be cold, start the helper now."""
-    global _integration_expected
+    backend): if the cache is cold, start the helper now.
+
+    The first call in a process looks into the cache itself (:func:`_kernel_in_cache`)
+    rather than waiting for numba to compile the first kernel (the static solve, about
+    0.3 s later): the helper's build is the first run's critical path."""
+    global _integration_expected, _probed
     _integration_expected = True
+    if not (_probed or _cold_cache):
+        _probed = True
+        if not MODEL_INTEGRATOR.kernel.signatures and _kernel_in_cache() is False:
+            _on_cold_cache()
+            return
     if _cold_cache:
         start_parallel_build()
 
