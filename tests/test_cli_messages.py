@@ -120,20 +120,22 @@ def test_cold_cache_builds_the_integrator_in_a_second_process(tmp_path):
     same result as a warm process.  A second process finds everything cached."""
     code = ("from flowdivider.simulation.run import simulate; "
             "from flowdivider.simulation import fast; c = fast._kernel_in_cache(); "
+            "fast.expect_integration(); h = fast._helper_started; "
             "r = simulate(); k = fast.MODEL_INTEGRATOR.kernel; "
             "print(sum(k.stats.cache_hits.values()), sum(k.stats.cache_misses.values()), "
-            "repr(r.metrics['ess_percent']), c)")
+            "repr(r.metrics['ess_percent']), c, h)")
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
     env.pop("FLOWDIVIDER_PRECOMPILE_CHILD", None)
     first = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                            text=True, timeout=900)
     second = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                             text=True, timeout=900)
-    hits, misses, ess, cached = first.stdout.split()
+    hits, misses, ess, cached, helper = first.stdout.split()
     assert (hits, misses) == ("1", "0"), first.stderr  # loaded: the helper built it
-    assert cached == "False"  # the look into the cache before anything compiled
+    # the look into the cache, before anything compiled, found it cold and started it
+    assert (cached, helper) == ("False", "True")
     assert "compiling the simulation core" in first.stderr
-    assert second.stdout.split() == ["1", "0", ess, "True"]
+    assert second.stdout.split() == ["1", "0", ess, "True", "False"]
     assert "compiling the simulation core" not in second.stderr
     from flowdivider.simulation.run import simulate
 
@@ -158,9 +160,11 @@ def test_parallel_build_starts_only_for_a_fast_simulation_on_a_cold_cache(monkey
             monkeypatch.setattr(fast, name, value)
         monkeypatch.setattr(fast, "_usable_cores", lambda: cores)
         kernel = SimpleNamespace(signatures=["built"] if built else [])
-        if index is not None:
+        if index is not None:  # keys (signature, machine, code hashes), as numba's
             kernel._cache = SimpleNamespace(_cache_file=SimpleNamespace(
                 _load_index=lambda: index))
+            kernel.targetctx = SimpleNamespace(
+                codegen=lambda: SimpleNamespace(magic_tuple=lambda: "this machine"))
         monkeypatch.setattr(fast, "MODEL_INTEGRATOR", SimpleNamespace(kernel=kernel))
         monkeypatch.delenv(fast.PRECOMPILE_ENV, raising=False)
 
@@ -187,10 +191,13 @@ def test_parallel_build_starts_only_for_a_fast_simulation_on_a_cold_cache(monkey
     fast.expect_integration()
     fast._on_cold_cache()
     assert started == []
-    fresh(index={})  # the cache has no kernel: the first simulation starts it at once
-    fast.expect_integration()
-    assert len(started) == 1
-    fresh(index={"entry": "data"})  # the kernel is cached: no helper, no compile event
+    for index in ({}, {("sig", "another machine", "h"): "data"}):
+        fresh(index=index)  # no kernel cached for this machine: started at once
+        fast.expect_integration()
+        assert len(started) == 1, index
+    fresh(index={("sig", "this machine", "h"): "data"})  # cached: no helper ...
     fast.expect_integration()
     assert started == []
+    fast._on_cold_cache()  # ... unless a compile proves the cache cold after all
+    assert len(started) == 1
     fresh()  # leave no fake helper behind

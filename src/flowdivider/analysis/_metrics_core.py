@@ -236,7 +236,8 @@ def _sources() -> list:
     from pathlib import Path
 
     here = Path(__file__).resolve()
-    return [here, here.parent.parent / "simulation" / "_jit.py"]
+    return [here, here.parent.parent / "simulation" / "_jit.py",
+            here.parent.parent / "jitable.py"]
 
 
 #: ``metric_core(t, Q1, Q2, QS, s1, s2, step_time, t_cum, band, win, res)`` and

@@ -15,7 +15,7 @@ different processes can get the same symbol, and a process that loads both links
 kernel to the other's code.  :func:`tagged` renames each function with a :func:`tag`
 that depends on what the factory specialises it to.
 
-A first run compiles the core (tens of seconds) before it prints anything:
+A first run compiles the core (about 10 s on two cores) before it prints anything:
 :func:`install_compile_notice` (installed on import) prints :data:`COMPILE_NOTICE` on
 stderr once per process, when numba starts compiling the first disk-cached flowdivider
 kernel, i.e. only on a cold cache (numba fires its ``numba:compile`` event after a
@@ -73,9 +73,10 @@ def model_sources() -> list[Path]:
 
 
 def core_sources() -> list[Path]:
-    """The files of the generic compiled core that every kernel inlines: this module,
-    the linear algebra, the Rosenbrock (Rodas5P) pieces, kernel factories and integrator
-    and the one input interpolator (``scenarios/signals.py``)."""
+    """The files of the generic compiled core that every kernel inlines: the decorator's
+    module (``jitable.py``), this module, the linear algebra, the Rosenbrock
+    (Rodas5P) pieces, kernel factories and integrator and the one input interpolator
+    (``scenarios/signals.py``)."""
     sim = _PKG / "simulation"
     return [_PKG / "jitable.py", sim / "_jit.py", sim / "_linalg.py", sim / "_rosenbrock_steps.py",
             sim / "_rosenbrock_kernel.py", sim / "rosenbrock.py",
@@ -140,14 +141,8 @@ class _CompileNotice(_numba_event.Listener):
         cached = type(getattr(disp, "_cache", None)).__name__ not in ("NullCache", "NoneType")
         if not (module.startswith("flowdivider.") and cached):
             return
-        with self._lock:
-            if self.printed:
-                return
-            self.printed = True
-        try:
-            print(COMPILE_NOTICE, file=sys.stderr, flush=True)
-        except (OSError, ValueError):  # a closed stderr: the notice is only a courtesy
-            pass
+        if not self.announce():
+            return
         for hook in list(COLD_CACHE_HOOKS):
             try:
                 hook(disp)
@@ -156,6 +151,19 @@ class _CompileNotice(_numba_event.Listener):
 
     def on_end(self, event) -> None:
         pass
+
+    def announce(self) -> bool:
+        """Print :data:`COMPILE_NOTICE` unless it was printed already in this process;
+        whether this call printed it."""
+        with self._lock:
+            if self.printed:
+                return False
+            self.printed = True
+        try:
+            print(COMPILE_NOTICE, file=sys.stderr, flush=True)
+        except (OSError, ValueError):  # a closed stderr: the notice is only a courtesy
+            pass
+        return True
 
 
 _NOTICE: _CompileNotice | None = None

@@ -44,7 +44,8 @@ from flowdivider.steady import (
     equilibrium_state,
 )
 
-__all__ = ["equilibrium_fast", "equilibrium_fast_batch", "equilibrium_residual_compiled", "newton"]
+__all__ = ["N_WORK", "equilibrium_fast", "equilibrium_fast_batch",
+           "equilibrium_residual_compiled", "newton"]
 
 #: sufficient decrease of the squared residual norm per unit step (Armijo)
 ARMIJO = 1e-4

@@ -178,7 +178,13 @@ def _build(key: float):
     return summary_core, drift_rows
 
 
+def _sources() -> list[Path]:
+    """The files this module's kernels inline (their cache stamp): itself, the cache
+    guards and the decorator's module."""
+    here = Path(__file__).resolve()
+    return [here, here.parent / "_jit.py", here.parents[1] / "jitable.py"]
+
+
 #: ``summary_core(t, OUT, UU, Y, cols, s1, s2, windows, horizon, states, res)`` and
 #: ``drift_rows(t, E, horizon, out)``, compiled
-summary_core, drift_rows = _build(source_key([Path(__file__).resolve(),
-                                               Path(__file__).resolve().parent / "_jit.py"]))
+summary_core, drift_rows = _build(source_key(_sources()))

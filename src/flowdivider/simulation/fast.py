@@ -45,6 +45,7 @@ from flowdivider.model_jacobian import model_jacobian
 from flowdivider.scenarios.signals import Segment
 from flowdivider.simulation._jit import (
     COLD_CACHE_HOOKS,
+    install_compile_notice,
     model_sources,
     source_key,
     stamp,
@@ -131,7 +132,7 @@ PRECOMPILE_WAIT = 60.0
 _build_lock = threading.RLock()
 _helper: subprocess.Popen | None = None  # the running helper, if any
 _helper_started = False  # at most one helper per process
-_cold_cache = False  # a flowdivider kernel has been compiled here (the cache was cold)
+_cold_cache = False  # the cache is known to be cold (a compile here, or the probe)
 _integration_expected = False  # a fast simulation has started in this process
 _probed = False  # expect_integration has looked into the cache
 
@@ -229,11 +230,18 @@ def _on_cold_cache(dispatcher: object = None) -> None:
 
 
 def _kernel_in_cache() -> bool | None:
-    """Whether numba's disk cache holds the integrator kernel (its index file exists
-    and matches the source), read without compiling anything; None when that cannot
-    be told (the private layout of numba's cache differs)."""
+    """Whether numba's disk cache holds an entry of the integrator kernel for this
+    source and this machine (its index file exists, matches the source and has an
+    entry with this CPU's code-generation key), read without compiling anything; None
+    when that cannot be told (the private layout of numba's cache differs).
+
+    An entry for other argument types would count too: the mistake costs only the head
+    start (the compile event still starts the helper); a cached kernel is never taken
+    for a cold cache."""
     try:
-        return bool(MODEL_INTEGRATOR.kernel._cache._cache_file._load_index())
+        kernel = MODEL_INTEGRATOR.kernel
+        magic = kernel.targetctx.codegen().magic_tuple()
+        return any(key[1] == magic for key in kernel._cache._cache_file._load_index())
     except Exception:  # noqa: BLE001 - only a head start: the compile event still tells
         return None
 
@@ -244,12 +252,16 @@ def expect_integration() -> None:
 
     The first call in a process looks into the cache itself (:func:`_kernel_in_cache`)
     rather than waiting for numba to compile the first kernel (the static solve, about
-    0.3 s later): the helper's build is the first run's critical path."""
+    0.4 s later): the helper's build is the first run's critical path.  A cold look
+    prints the compile notice at once (everything else may be cached, and the wait for
+    the helper would be silent otherwise)."""
     global _integration_expected, _probed
     _integration_expected = True
     if not (_probed or _cold_cache):
         _probed = True
-        if not MODEL_INTEGRATOR.kernel.signatures and _kernel_in_cache() is False:
+        if not getattr(MODEL_INTEGRATOR.kernel, "signatures", True) \
+                and _kernel_in_cache() is False:
+            install_compile_notice().announce()
             _on_cold_cache()
             return
     if _cold_cache:
