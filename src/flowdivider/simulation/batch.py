@@ -7,8 +7,11 @@ The summaries come from :func:`~flowdivider.simulation.postprocess.summaries`, t
 that also summarises a single ``simulate``, over whole chunks of designs at once.
 
 With ``backend="fast"`` the chunks run through a pipeline: while the compiled core
-integrates chunk ``k`` on its threads (it releases the GIL), the main thread
-post-processes chunk ``k-1`` and prepares ``k+1``.
+integrates chunk ``k`` on its threads (it releases the GIL), the main thread checks
+chunk ``k-1`` for steadiness (continuing the runs that need a longer record),
+post-processes it and prepares ``k+1``.  The integrating thread does nothing but
+integrate: with the checks on it too, it had been the pipeline's critical path
+(measured: a 1,000-design batch 5-15 % faster without them).
 """
 
 from __future__ import annotations
@@ -267,7 +270,8 @@ def _short_switch_interval() -> Iterator[None]:
 
 @dataclass
 class _Job:
-    """A chunk whose integration runs in the background."""
+    """A chunk whose first integration runs in the background (``future``: its
+    :class:`~flowdivider.simulation.fast.FastBatch`)."""
 
     idx: list[int]
     preps: list[Prepared]
@@ -298,24 +302,16 @@ def _fast_launch(acc: _Collector, preps: dict[int, Prepared], executor) -> _Job 
     if not run:
         return None
     runs = [preps[idx[k]] for k in run]
-    outputs = series if acc.opt.keep_series else load_flows  # summaries read QL1, QL2 only
     opt = acc.opt
 
     def work():
-        # the chunk, then its runs that are not yet steady continued (only those)
-        # prepared scenarios' segments and grid: the integrator need not check them again
-        b = run_fast_batch(Y0[run], P[run], [p.segs for p in runs], runs[0].t_out, opt.rtol,
-                           opt.atol, parallel=opt.parallel and len(runs) > 1, check=False)
-        good = [j for j in range(len(runs)) if b.status[j] == 0]
-        stats = [run_stats(n_steps=int(b.n_steps[j]), n_rejected=int(b.n_rejected[j]),
-                           n_jac=int(b.n_jac[j]), n_segments=len(runs[j].segs))
-                 for j in good]
-        got = until_steady([runs[j] for j in good], [b.Y[j] for j in good], stats, "fast",
-                           opt.rtol, opt.atol, opt.parallel, outputs) if good else []
-        done: list = [str(b.messages[j]) for j in range(len(runs))]
-        for j, g in zip(good, got, strict=True):
-            done[j] = g
-        return done
+        # the chunk's first record (only the integration: the steadiness rounds follow
+        # in the collecting thread, _fast_collect, so that this thread goes straight on
+        # to the next chunk's integration); the prepared scenarios' segments and grid
+        # need no second check
+        return run_fast_batch(Y0[run], P[run], [p.segs for p in runs], runs[0].t_out,
+                              opt.rtol, opt.atol, parallel=opt.parallel and len(runs) > 1,
+                              check=False)
 
     if executor is None:
         done: Future = Future()
@@ -324,11 +320,28 @@ def _fast_launch(acc: _Collector, preps: dict[int, Prepared], executor) -> _Job 
     return _Job([idx[k] for k in run], runs, executor.submit(work))
 
 
+def _until_steady(acc: _Collector, runs: list[Prepared], b) -> list:
+    """A chunk's runs after their first record (``b``): the failed ones' messages,
+    the others continued until steady (only those, together) with their outputs."""
+    opt = acc.opt
+    outputs = series if opt.keep_series else load_flows  # summaries read QL1, QL2 only
+    good = [j for j in range(len(runs)) if b.status[j] == 0]
+    stats = [run_stats(n_steps=int(b.n_steps[j]), n_rejected=int(b.n_rejected[j]),
+                       n_jac=int(b.n_jac[j]), n_segments=len(runs[j].segs))
+             for j in good]
+    got = until_steady([runs[j] for j in good], [b.Y[j] for j in good], stats, "fast",
+                       opt.rtol, opt.atol, opt.parallel, outputs) if good else []
+    done: list = [str(b.messages[j]) for j in range(len(runs))]
+    for j, g in zip(good, got, strict=True):
+        done[j] = g
+    return done
+
+
 def _fast_collect(acc: _Collector, job: _Job | None) -> None:
     """Record a chunk's failures and store the summaries of its finished runs."""
     if job is None:
         return
-    done = job.future.result()
+    done = _until_steady(acc, job.preps, job.future.result())
     good = []
     for j, i in enumerate(job.idx):
         if isinstance(done[j], str):
