@@ -185,6 +185,30 @@ def test_batch_rows_equal_single_runs(scenario):
     assert set(METRIC_KEYS) <= set(batch.summaries[0]["metrics"])
 
 
+def test_batch_numbers_do_not_depend_on_chunks_or_threads():
+    """The pipeline (integration on one thread, steadiness rounds and summaries on the
+    other, chunks in flight) changes where the arithmetic runs, never its result: the
+    same summaries to the bit whether the designs go through in chunks of 3 on threads
+    or in one chunk serially.  The designs span the optimiser's bounds, so some records
+    are continued (to 4 and 8 s), and one design is refused by sizing."""
+    import json
+
+    from flowdivider.studies.objectives import DEFAULT_BOUNDS
+
+    rng = np.random.default_rng(5)
+    base = fd.ValveDesign.paper_optimum()
+    designs = [base.with_values(**{k: lo + (hi - lo) * rng.random()
+                                   for k, (lo, hi) in DEFAULT_BOUNDS.items()})
+               for _ in range(8)]
+    designs.insert(3, base.with_values(b=0.02, h_g=0.005))  # refused
+    piped = simulate_batch(designs, standard_test(), chunk=3)
+    whole = simulate_batch(designs, standard_test(), chunk=100, parallel=False)
+    assert piped.codes == whole.codes and piped.codes[3] == RunStatus.REFUSED
+    t_end = standard_test().t_end  # some records were continued, twice and more
+    assert max(s["record"]["t_end"] for s in piped.summaries if s) >= 4 * t_end
+    assert json.dumps(piped.summaries) == json.dumps(whole.summaries)
+
+
 # ---------------------------------------------------------------------------------------
 # failures: the stage that failed, for that design only
 # ---------------------------------------------------------------------------------------
