@@ -42,6 +42,7 @@ from flowdivider.analysis.friction_linear import (
     sliding_friction_slope,
 )
 from flowdivider.analysis.linearization import (
+    OperatingPoint,
     linearize_state,
     operating_point,
     scenario_operating_point,
@@ -51,6 +52,7 @@ from flowdivider.analysis.stability import (
     damp,
     detect_oscillation,
     linearize,
+    modal_stability,
     numerical_jacobian,
     routh_hurwitz,
     stability,
@@ -874,7 +876,8 @@ def test_compiled_jacobian_is_the_central_difference_to_the_bit(table3):
         expect = np.zeros(m.N_STATES)
         expect[m.S_V] = 1.0
         assert np.allclose(A[m.S_X], expect, rtol=1e-9, atol=0)
-    for bad in (np.zeros(m.N_STATES), -steps, steps[:-1], np.full(m.N_STATES, np.nan)):
+    for bad in (np.zeros(m.N_STATES), -steps, steps[:-1], np.full(m.N_STATES, np.nan),
+                np.full(m.N_STATES, np.inf)):
         with pytest.raises(ParameterError, match="steps must be positive"):
             jacobian_compiled(lin.y0, lin.p, lin.u, bad)
     # the compiled loops do not check bounds: short vectors are refused before them
@@ -884,3 +887,39 @@ def test_compiled_jacobian_is_the_central_difference_to_the_bit(table3):
             jacobian_compiled(*args, steps)
         with pytest.raises(ParameterError, match=f"{name} must have shape"):
             rhs_compiled(*args)
+
+
+def test_modal_verdicts_are_modal_stability_to_the_bit():
+    """The optimiser's stability objective (``modal_verdicts``: the eigenvalues of many
+    operating points in one LAPACK call) says what ``modal_stability`` of each point's
+    sliding linearisation says, to the bit: least damping ratio, spectral abscissa,
+    tolerance and verdict, at 0, 40 and 80 degC over designs spread through the
+    optimiser's box, the unstable design included; a point's verdict does not depend on
+    the other points in its call (reversed order, alone); a point whose Jacobian is not
+    finite gets a message and leaves the others' verdicts as they were."""
+    from flowdivider.analysis.stability import modal_verdicts
+    from flowdivider.studies.objectives import DEFAULT_BOUNDS
+
+    names = list(DEFAULT_BOUNDS)
+    lo = np.array([DEFAULT_BOUNDS[n][0] for n in names])
+    hi = np.array([DEFAULT_BOUNDS[n][1] for n in names])
+    X = lo + (hi - lo) * np.random.default_rng(3).random((12, len(names)))
+    designs = [ValveDesign.paper_optimum().with_values(**dict(zip(names, x, strict=True)))
+               for x in X] + [UNSTABLE]
+    for temp in (0.0, 40.0, 80.0):
+        ops = [operating_point(d, temperature=temp) for d in designs]
+        got = modal_verdicts(ops)
+        assert modal_verdicts(ops[::-1])[::-1] == got
+        for op, v in zip(ops, got, strict=True):
+            ref = modal_stability(op.linearize(friction="sliding"))
+            assert v.ok and v == modal_verdicts([op])[0]
+            assert v.min_damping_ratio == float(np.min(ref.damping_ratios))
+            assert v.spectral_abscissa == float(np.max(ref.eigenvalues.real))
+            assert (v.stable, v.tol) == (ref.stable, ref.tol)
+    assert not got[-1].stable and got[-1].spectral_abscissa > 0  # the unstable design
+    assert any(v.stable for v in got)
+    broken = OperatingPoint(p=ops[0].p, y=np.full(m.N_STATES, np.nan), u=ops[0].u)
+    with_broken = modal_verdicts([ops[0], broken, ops[1]])
+    assert with_broken[0] == got[0] and with_broken[2] == got[1]
+    assert not with_broken[1].ok and not with_broken[1].stable
+    assert "not finite" in with_broken[1].message

@@ -399,6 +399,35 @@ def _state_arrays(p, y, u) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     return p, y, u
 
 
+
+def valve_jacobian(p: np.ndarray, y0: np.ndarray, u: np.ndarray, mode: str,
+                   x_amp: float | None, rel_step: float
+                   ) -> tuple[np.ndarray, np.ndarray, float, list[int], bool]:
+    """The arithmetic of :func:`linearize_state` on checked arguments (``mode`` a
+    canonical friction mode, ``y0`` the 12 states): ``(A, A_full, B, idx, bristle)``,
+    the valve block ``A`` over the states ``idx`` (the bristle ``z`` kept iff
+    ``bristle``), the whole Jacobian ``A_full`` [state unit/(state unit s)] and the
+    friction's viscous damping ``B`` [N s/m], already added to both.
+
+    The compiled ``model_eval`` (the same equations; equal to the Python one to
+    round-off, tests/test_fast_core.py), differenced in one compiled call:
+    :func:`numerical_jacobian`'s arithmetic on it, to the bit (tests/test_stability.py),
+    ~10 us instead of ~1 ms.
+    """
+    from flowdivider.simulation.fast import jacobian_compiled
+
+    A_full = jacobian_compiled(y0, jacobian_params(p, mode), u, rel_step * m.STATE_SCALE)
+    bristle = keeps_bristle(p, mode)
+    idx = list(_LIN_IDX if bristle else _LIN_IDX[:-1])
+    # the sliding block is the leading one (states 0..S_PB2): a slice, not a gather
+    A = A_full[np.ix_(idx, idx)] if bristle else A_full[: len(idx), : len(idx)].copy()
+    B = friction_damping(A, p, float(y0[m.S_V]), mode, x_amp)
+    if not bristle and B != 0.0:
+        A[m.S_V, m.S_V] -= B / p[m.P_MASS]
+        A_full[m.S_V, m.S_V] -= B / p[m.P_MASS]
+    return A, A_full, float(B), idx, bristle
+
+
 def linearize_state(
     p: np.ndarray,
     y: np.ndarray,
@@ -454,20 +483,9 @@ def linearize_state(
     mode = canonical_friction(friction)
     rs = in_range("rel_step", rel_step, 0.0, 1e-2, low_open=True)
     p, y0, u = _state_arrays(p, y, u)
-    p_lin = jacobian_params(p, mode)
-    # the compiled model_eval (the same equations; equal to the Python one to round-off,
-    # tests/test_fast_core.py), differenced in one compiled call: numerical_jacobian's
-    # arithmetic on it, to the bit (tests/test_stability.py), ~10 us instead of ~1 ms
-    from flowdivider.simulation.fast import jacobian_compiled, rhs_compiled
+    from flowdivider.simulation.fast import rhs_compiled
 
-    A_full = jacobian_compiled(y0, p_lin, u, rs * m.STATE_SCALE)
-    bristle = keeps_bristle(p, mode)
-    idx = list(_LIN_IDX if bristle else _LIN_IDX[:-1])
-    A = A_full[np.ix_(idx, idx)].copy()
-    B = friction_damping(A, p, float(y0[m.S_V]), mode, xa)
-    if not bristle and B != 0.0:
-        A[m.S_V, m.S_V] -= B / p[m.P_MASS]
-        A_full[m.S_V, m.S_V] -= B / p[m.P_MASS]
+    A, A_full, B, idx, bristle = valve_jacobian(p, y0, u, mode, xa, rs)
     A_r = (bristle_restriction(A, idx.index(m.S_X), idx.index(m.S_Z), m.STATE_SCALE[idx])
            if bristle else None)
     return Linearization(
@@ -544,5 +562,5 @@ def linearize(
 __all__ = [
     "LIN_STATES", "LIN_STATES_SLIDING", "N_LIN", "TEMPERATURE_RANGE", "Linearization",
     "OperatingPoint", "check_temperature", "linearize", "linearize_state",
-    "numerical_jacobian", "operating_point", "scenario_operating_point",
+    "numerical_jacobian", "operating_point", "scenario_operating_point", "valve_jacobian",
 ]

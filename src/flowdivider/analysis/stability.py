@@ -32,6 +32,7 @@ stability); Phillips & Harbor, *Feedback Control Systems* (2000), sec. 7.3 (Rout
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -67,7 +68,7 @@ from flowdivider.analysis.stability_map import (
     stability_map,
 )
 from flowdivider.design import ValveDesign
-from flowdivider.errors import ParameterError, SolverError
+from flowdivider.errors import FlowDividerError, ParameterError, SolverError
 from flowdivider.files import jsonable
 from flowdivider.validate import in_range
 
@@ -272,6 +273,101 @@ def modal_stability(design: ValveDesign | Linearization | None = None, *,
                           linearization=lin)
 
 
+
+@dataclass(frozen=True)
+class ModalVerdict:
+    """The optimiser's stability objective at one operating point (:func:`modal_verdicts`):
+    what :func:`modal_stability` of its sliding linearisation says, without the
+    :class:`Linearization` and :class:`Damping` records.
+
+    ``min_damping_ratio``: least ``-Re lambda/|lambda|`` over all poles [-];
+    ``spectral_abscissa``: largest ``Re lambda`` [1/s]; ``stable``: every
+    ``Re lambda < -tol``, ``tol = 1e-9 max |lambda|`` [1/s].  ``message`` is empty, or
+    says why the point has no verdict (then the numbers are NaN and ``stable`` False).
+    """
+
+    min_damping_ratio: float
+    spectral_abscissa: float
+    stable: bool
+    tol: float
+    message: str = ""
+
+    @property
+    def ok(self) -> bool:
+        return not self.message
+
+
+def modal_verdicts(points: Sequence[OperatingPoint], rel_step: float = 1e-6
+                   ) -> list[ModalVerdict]:
+    """:func:`modal_stability` of many operating points' sliding linearisations
+    (:func:`~flowdivider.analysis.linearization.linearize_state`, ``friction="sliding"``)
+    at once: the same Jacobian (:func:`~flowdivider.analysis.linearization.
+    valve_jacobian`), the same state scaling, the eigenvalues of all the scaled matrices
+    in one LAPACK call (``numpy.linalg.eigvals`` of the stack: ``dgeev`` on each matrix,
+    as for one) and the same verdict, to the bit (tests/test_stability.py), at about a
+    third of the cost.  The optimiser's stability objective
+    (:func:`flowdivider.studies.objectives.evaluate_designs`).
+
+    A point whose Jacobian or eigenvalues are not finite gets a verdict with a
+    ``message``; the others are unaffected.
+    """
+    from flowdivider.analysis.linearization import valve_jacobian
+
+    rs = in_range("rel_step", rel_step, 0.0, 1e-2, low_open=True)
+    out: list[ModalVerdict | None] = [None] * len(points)
+    mats, where = [], []
+    for k, op in enumerate(points):
+        try:
+            A, _, _, idx, bristle = valve_jacobian(op.p, op.y, op.u, "sliding", None, rs)
+        except (FlowDividerError, ValueError, ArithmeticError) as exc:
+            out[k] = _no_verdict(f"{type(exc).__name__}: {exc}")
+            continue
+        sc = m.STATE_SCALE[idx]  # Linearization.scaled_A (no stuck restriction: sliding)
+        mats.append(A * sc[None, :] / sc[:, None])
+        where.append(k)
+    if mats:
+        S = np.array(mats)
+        failed: set[int] = set()
+        try:
+            E = np.linalg.eigvals(S)
+        except np.linalg.LinAlgError:  # find the matrix at fault: the others go on
+            E = np.zeros(S.shape[:2], dtype=complex)
+            for r, a in enumerate(S):
+                try:
+                    E[r] = np.linalg.eigvals(a)
+                except np.linalg.LinAlgError:
+                    failed.add(r)
+        for r, (k, v) in enumerate(zip(where, _verdict_rows(E), strict=True)):
+            out[k] = _no_verdict("LinAlgError: the eigenvalues did not converge") if (
+                r in failed) else v
+    return out  # type: ignore[return-value]
+
+
+def _verdict_rows(E: np.ndarray) -> list[ModalVerdict]:
+    """:func:`modal_stability`'s verdict on each row of poles ``E`` [1/s]: :func:`damp`'s
+    damping ratios (elementwise, the same arithmetic), its tolerance."""
+    wn = np.abs(E)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        zeta = np.where(wn > 0, -E.real / np.where(wn > 0, wn, 1.0), 1.0)
+    finite = np.isfinite(E).all(axis=1)
+    zmin, absc, rho = zeta.min(axis=1), E.real.max(axis=1), wn.max(axis=1)
+    out = []
+    for r in range(E.shape[0]):
+        if not finite[r]:
+            out.append(_no_verdict("SolverError: the eigenvalues of the linearised model "
+                                   "are not finite"))
+            continue
+        t = 1e-9 * float(rho[r])
+        a = float(absc[r])
+        out.append(ModalVerdict(min_damping_ratio=float(zmin[r]), spectral_abscissa=a,
+                                stable=a < -t, tol=t))
+    return out
+
+
+def _no_verdict(message: str) -> ModalVerdict:
+    return ModalVerdict(math.nan, math.nan, False, math.nan, message)
+
+
 def stability(
     design: ValveDesign | Linearization | None = None,
     *,
@@ -322,7 +418,8 @@ def stability(
 
 __all__ = [
     "FRICTION_CHOICES", "FRICTION_MODES", "LIN_STATES", "LIN_STATES_SLIDING", "N_LIN",
-    "CharPoly", "Damping", "Linearization", "ModalStability", "modal_stability",
+    "CharPoly", "Damping", "Linearization", "ModalStability", "ModalVerdict",
+    "modal_stability", "modal_verdicts",
     "OperatingPoint", "OscillationResult", "RouthResult", "StabilityMap",
     "StabilityResult", "characteristic_polynomial", "damp", "detect_oscillation",
     "eigen_summary", "linearize", "linearize_state", "load_orifice_areas",

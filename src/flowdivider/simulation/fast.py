@@ -19,6 +19,7 @@ The names of those modules that callers used to import from here are re-exported
 from __future__ import annotations
 
 import atexit
+import math
 import os
 import subprocess
 import sys
@@ -491,11 +492,12 @@ def jacobian_compiled(y: np.ndarray, p: np.ndarray, u: np.ndarray, steps: np.nda
     from flowdivider.errors import SolverError
 
     h = np.ascontiguousarray(steps, dtype=float)
-    if h.shape != (N_STATES,) or not np.all(h > 0) or not np.all(np.isfinite(h)):
+    # positive and finite (a NaN fails both comparisons)
+    if h.shape != (N_STATES,) or not (h.min() > 0.0 and h.max() < math.inf):
         raise ParameterError(f"steps must be positive and finite, one per state "
                              f"({N_STATES})")
     A = _rhs_kernel(*_model_args(y, p, u), h)[1]
-    if not np.all(np.isfinite(A)):
+    if not np.isfinite(A).all():
         raise SolverError("the model's Jacobian is not finite at the linearised state")
     return A
 
