@@ -207,7 +207,45 @@ def test_batch_numbers_do_not_depend_on_chunks_or_threads():
     t_end = standard_test().t_end  # some records were continued, twice and more
     assert max(s["record"]["t_end"] for s in piped.summaries if s) >= 4 * t_end
     assert json.dumps(piped.summaries) == json.dumps(whole.summaries)
+    # and what one simulate gives (its histories whole, never a copy of some columns):
+    # in ``whole`` the runs that were not continued are not one block of the chunk
+    # (all but the solver statistics: a batch does not time its runs one by one)
+    one = [simulate(d, standard_test()).summary() if s else None
+           for d, s in zip(designs, whole.summaries, strict=True)]
+    assert json.dumps(_but_stats(one)) == json.dumps(_but_stats(whole.summaries))
 
+
+def _but_stats(summaries: list) -> list:
+    return [None if s is None else {k: v for k, v in s.items() if k != "stats"}
+            for s in summaries]
+
+
+def test_summaries_read_only_their_leading_columns():
+    """A batch copies, when its runs' histories are not one block, only the leading
+    columns ``summary_widths`` names: the summaries of histories cut to those columns
+    are the summaries of the whole histories, to the bit, for the standard test and for
+    the sync scenario (whose summaries read the cylinder positions too); one column
+    fewer of the states is refused (the compiled core reads them without bounds
+    checks) or, for the cylinders, fails."""
+    import json
+
+    from flowdivider.scenarios.sync import sync_test
+    from flowdivider.simulation.postprocess import series, summaries, summary_widths
+
+    base = fd.ValveDesign.paper_optimum()
+    for sc in (standard_test(), sync_test()):
+        prep = sc.prepare(base)
+        res = simulate(base, sc)
+        U, OUT = series(prep, res.Y)
+        full = (res.Y[None], OUT[None], U[None])
+        widths = summary_widths([prep])
+        cut = [np.ascontiguousarray(a[..., :w]) for a, w in zip(full, widths, strict=True)]
+        assert all(c.shape[-1] < a.shape[-1] for c, a in zip(cut, full, strict=True))
+        args = ("fast", [res.stats], True)
+        assert (json.dumps(summaries([prep], *cut, *args))
+                == json.dumps(summaries([prep], *full, *args)))
+        with pytest.raises((ParameterError, IndexError)):
+            summaries([prep], np.ascontiguousarray(cut[0][..., :-1]), *cut[1:], *args)
 
 # ---------------------------------------------------------------------------------------
 # failures: the stage that failed, for that design only

@@ -195,7 +195,7 @@ def test_reference_work_limit_is_a_clear_error():
 def test_stack_rows_is_np_stack_and_copies_only_when_it_must():
     """``run.stack_rows`` gives ``np.stack``'s values in every case; consecutive rows of
     one array (a batch's histories) and a single array come back as read-only views,
-    anything else as a copy."""
+    anything else as a copy (of only the leading columns a reader asks for)."""
     from flowdivider.simulation.run import stack_rows
 
     B = np.empty((5, 4, 3))
@@ -210,6 +210,14 @@ def test_stack_rows_is_np_stack_and_copies_only_when_it_must():
         assert np.shares_memory(got, B) is view, name
     assert not stack_rows([B[1], B[2]]).flags.writeable
     assert not stack_rows([B[1]]).flags.writeable
+    # a reader of the leading columns only: a view keeps every column, a copy holds
+    # just those (the same values in them)
+    for name, (rows, view) in cases.items():
+        got = stack_rows(rows, 2)
+        assert got.shape[-1] == (3 if view else 2), name
+        assert np.array_equal(got[..., :2], np.stack(rows)[..., :2]), name
+        assert np.shares_memory(got, B) is view, name
+    assert stack_rows([B[0], B[2]], 3).shape == (2, 4, 3)  # all of them: a plain copy
 
 
 def test_a_scenario_time_given_as_a_numpy_scalar_still_simulates():

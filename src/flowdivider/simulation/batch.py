@@ -28,7 +28,13 @@ from flowdivider import model as m
 from flowdivider.design import ValveDesign
 from flowdivider.errors import ParameterError, SolverError
 from flowdivider.scenarios.scenario import Prepared, Scenario
-from flowdivider.simulation.postprocess import load_flows, series, summaries, to_result
+from flowdivider.simulation.postprocess import (
+    load_flows,
+    series,
+    summaries,
+    summary_widths,
+    to_result,
+)
 from flowdivider.simulation.reference import ATOL, RTOL
 from flowdivider.simulation.result import BatchResult, RunStatus, run_stats
 from flowdivider.simulation.run import (
@@ -88,9 +94,10 @@ class _Collector:
                    UO: list[tuple[np.ndarray, np.ndarray]], stats: list[dict]) -> list:
         """Summaries of runs on one grid (one call for all; one per run only if that
         fails, recording the failures; their rows are None)."""
-        UU = stack_rows([u for u, _ in UO])
-        OUT = stack_rows([o for _, o in UO])
-        Y = stack_rows(Y)
+        wy, wo, wu = summary_widths(preps)  # a copy, if one is needed, of these only
+        UU = stack_rows([u for u, _ in UO], wu)
+        OUT = stack_rows([o for _, o in UO], wo)
+        Y = stack_rows(Y, wy)
         opt = self.opt
         try:
             return summaries(preps, Y, OUT, UU, opt.backend, stats, opt.metrics)

@@ -119,6 +119,19 @@ def _check_shapes(m_runs: int, n: int, Y: np.ndarray, OUT: np.ndarray, UU: np.nd
 _CORE_COLUMNS = np.array([m.O_QL1, m.O_QL2, m.U_QS, m.S_V, *_STATE_COLUMNS], dtype=np.int64)
 
 
+def summary_widths(preps: Sequence[Prepared]) -> tuple[int, int, int]:
+    """How many leading columns of the states, outputs and inputs :func:`summaries`
+    reads (``(Y, OUT, UU)``): the summary core's columns, and the cylinder positions
+    for runs with cylinders (:func:`_add_sync`)."""
+    from flowdivider.analysis.sync import has_cylinders
+
+    c = _CORE_COLUMNS
+    y = int(max(c[3:])) + 1
+    if any(has_cylinders(p.p) for p in preps):
+        y = max(y, m.S_Y1 + 1, m.S_Y2 + 1)
+    return y, int(max(c[0], c[1])) + 1, int(c[2]) + 1
+
+
 class Rows:
     """The compiled summary numbers of runs on one grid: the
     :mod:`~flowdivider.simulation._summary_core` result ``res`` (m, N_COLUMNS), the

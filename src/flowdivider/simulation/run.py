@@ -131,11 +131,18 @@ def integrate(prep: Prepared, y0: np.ndarray, backend: str, rtol: float = RTOL,
                             n_segments=len(prep.segs), wall_time=wall)
 
 
-def stack_rows(arrays: Sequence[np.ndarray]) -> np.ndarray:
+def stack_rows(arrays: Sequence[np.ndarray], width: int | None = None) -> np.ndarray:
     """``np.stack(arrays)``, without a copy where one is not needed: one array gets a
     leading axis (an optimiser's one-design rounds), and arrays that lie one after the
     other in one buffer (rows ``B[k], B[k+1], ...`` of one array: a batch's state
-    histories when no run was continued, ~10 MB a chunk) are viewed as one."""
+    histories when no run was continued, ~10 MB a chunk) are viewed as one.
+
+    ``width``: the reader needs only the leading ``width`` columns (of the last axis);
+    a copy, when one has to be made, holds just those (a view holds them all).  A
+    history is ~0.1 MB a run and this machine copies ~5 GB/s: a round of 50 designs
+    whose rows are not one block would otherwise copy its three histories whole
+    (~100 us a design, measured).
+    """
     a0 = arrays[0]
     if len(arrays) == 1:
         v = a0[None]
@@ -148,6 +155,8 @@ def stack_rows(arrays: Sequence[np.ndarray]) -> np.ndarray:
             for i, a in enumerate(arrays)):
         return np.lib.stride_tricks.as_strided(a0, (len(arrays), *a0.shape),
                                                (n, *a0.strides), writeable=False)
+    if width is not None and width < a0.shape[-1]:
+        return np.stack([a[..., :width] for a in arrays])
     return np.stack(arrays)
 
 
@@ -245,12 +254,13 @@ def until_steady(preps: Sequence[Prepared], Ys: Sequence[np.ndarray], stats: Seq
     # a fixed record, or one at its limit, is never continued: no check needed
     todo = [r for r, p in enumerate(preps) if needs_longer_record(p, False, True)]
     while todo:
-        # the check reads v, Q_L1, Q_L2 and Q_s only: stack just the leading columns
-        # that hold them (indices unchanged), not whole histories
+        # the check reads v, Q_L1, Q_L2 and Q_s only: whole histories where they are
+        # one block (a view), else a copy of just the leading columns that hold them
+        # (indices unchanged)
         v = verdicts([res[r][0] for r in todo],
-                     stack_rows([res[r][1][:, :m.S_V + 1] for r in todo]),
-                     stack_rows([res[r][3][1][:, :max(m.O_QL1, m.O_QL2) + 1] for r in todo]),
-                     stack_rows([res[r][3][0][:, :m.U_QS + 1] for r in todo]))
+                     stack_rows([res[r][1] for r in todo], m.S_V + 1),
+                     stack_rows([res[r][3][1] for r in todo], max(m.O_QL1, m.O_QL2) + 1),
+                     stack_rows([res[r][3][0] for r in todo], m.U_QS + 1))
         todo = [r for r, (steady, stable) in zip(todo, v, strict=True)
                 if needs_longer_record(res[r][0], steady, stable)]
         if not todo:
