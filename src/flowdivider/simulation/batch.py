@@ -11,7 +11,13 @@ integrates chunk ``k`` on its threads (it releases the GIL), the main thread che
 chunk ``k-1`` for steadiness (continuing the runs that need a longer record),
 post-processes it and prepares ``k+1``.  The integrating thread does nothing but
 integrate: with the checks on it too, it had been the pipeline's critical path
-(measured: a 1,000-design batch 5-15 % faster without them).
+(measured: a 1,000-design batch 5-15 % faster without them).  It integrates the first
+chunk on every core and the later ones on one core fewer, so that the collecting
+thread, whose Python is the longer part of a design, keeps a core of its own; and the
+first chunk is small, so that the collecting thread starts early (:func:`_chunks`).
+An optimiser's 50-design round went from ~0.65-0.95 ms a design in one chunk to
+~0.53-0.62 ms; a 1,000-design batch is unchanged (its kernel, not its Python, is the
+longer part).
 """
 
 from __future__ import annotations
@@ -28,6 +34,7 @@ from flowdivider import model as m
 from flowdivider.design import ValveDesign
 from flowdivider.errors import ParameterError, SolverError
 from flowdivider.scenarios.scenario import Prepared, Scenario
+from flowdivider.simulation._packing import n_workers
 from flowdivider.simulation.postprocess import (
     load_flows,
     series,
@@ -169,7 +176,8 @@ def simulate_batch(designs: Sequence[ValveDesign], scenario: Scenario | None = N
     keep_series : bool
         Keep every design's full :class:`SimulationResult` in ``results``.
     chunk : int
-        Designs per chunk (> 0).
+        Most designs per chunk (> 0; the fast backend's pipeline cuts smaller ones,
+        :func:`_chunks`).
 
     Returns
     -------
@@ -192,7 +200,8 @@ def simulate_batch(designs: Sequence[ValveDesign], scenario: Scenario | None = N
     opt = _Options(backend, effects, rtol, ATOL if atol is None else np.asarray(atol, float),
                    metrics, parallel, keep_series)
     acc = _Collector(len(designs), opt)
-    chunks = [range(c0, min(len(designs), c0 + chunk)) for c0 in range(0, len(designs), chunk)]
+    chunks = (_chunks(len(designs), chunk) if backend == "fast" else
+              [range(c0, min(len(designs), c0 + chunk)) for c0 in range(0, len(designs), chunk)])
     if backend == "fast":  # on a cold cache the integrator builds alongside (fast.py)
         from flowdivider.simulation.fast import expect_integration
 
@@ -207,14 +216,38 @@ def simulate_batch(designs: Sequence[ValveDesign], scenario: Scenario | None = N
             _fast_collect(acc, _fast_launch(acc, acc.prepare(scenario, designs, chunks[0]),
                                             None))
     else:
+        # the first chunk on every core (nothing to collect yet), the others on one
+        # core fewer: the collecting thread keeps a core of its own
+        behind = max(1, n_workers() - 1)
         with _short_switch_interval(), ThreadPoolExecutor(max_workers=1) as bg:
             pending = None
-            for idx in chunks:
-                job = _fast_launch(acc, acc.prepare(scenario, designs, idx), bg)
+            for k, idx in enumerate(chunks):
+                job = _fast_launch(acc, acc.prepare(scenario, designs, idx), bg,
+                                   None if k == 0 else behind)
                 _fast_collect(acc, pending)
                 pending = job
             _fast_collect(acc, pending)
     return acc.result()
+
+
+#: designs in a pipelined batch's first chunk (the collecting thread waits for it) and
+#: the fewest in a later one, and how many later chunks a batch is cut into at least:
+#: an optimiser's 50-design round goes through as 8 + 5 x 9 (measured: ~0.55-0.6 ms a
+#: design instead of ~0.65-0.95 as one chunk; a 1,000-design batch as 8 + 100 + ...)
+FIRST_CHUNK, MIN_CHUNK, LATER_CHUNKS = 8, 8, 5
+
+
+def _chunks(n: int, chunk: int) -> list[range]:
+    """The fast backend's chunks of ``n`` designs, none over ``chunk``: a small first
+    one, so that the collecting thread starts early, then chunks small enough that
+    the integrating thread stays ahead of it (:data:`FIRST_CHUNK`, :data:`MIN_CHUNK`,
+    :data:`LATER_CHUNKS`).  Where the chunks fall changes no number (the runs are
+    independent; tests/test_metrics_rows.py)."""
+    first = min(chunk, FIRST_CHUNK, n)
+    if first >= n:
+        return [range(n)]
+    step = min(chunk, max(MIN_CHUNK, -(-(n - first) // LATER_CHUNKS)))
+    return [range(first)] + [range(c0, min(n, c0 + step)) for c0 in range(first, n, step)]
 
 
 def _short(value: object) -> str:
@@ -285,7 +318,8 @@ class _Job:
     future: Future
 
 
-def _fast_launch(acc: _Collector, preps: dict[int, Prepared], executor) -> _Job | None:
+def _fast_launch(acc: _Collector, preps: dict[int, Prepared], executor,
+                 workers: int | None = None) -> _Job | None:
     """Initial equilibria of a chunk (compiled Newton, scipy fallback), then its
     integration and outputs submitted to ``executor`` (None: run here and now)."""
     from flowdivider.simulation._outputs import guesses_nb
@@ -318,7 +352,7 @@ def _fast_launch(acc: _Collector, preps: dict[int, Prepared], executor) -> _Job 
         # need no second check
         return run_fast_batch(Y0[run], P[run], [p.segs for p in runs], runs[0].t_out,
                               opt.rtol, opt.atol, parallel=opt.parallel and len(runs) > 1,
-                              check=False)
+                              check=False, workers=workers)
 
     if executor is None:
         done: Future = Future()

@@ -382,7 +382,8 @@ def run_fast(y0: np.ndarray, p: np.ndarray, segs: list[Segment], t_out: np.ndarr
 def run_fast_batch(Y0: np.ndarray, P: np.ndarray, segs_per_design: Sequence[list[Segment]],
                    t_out: np.ndarray, rtol: float = 1e-6, atol: np.ndarray | None = None,
                    max_steps: int = 500_000, parallel: bool = True, *,
-                   h_max: float | None = None, check: bool = True) -> FastBatch:
+                   h_max: float | None = None, check: bool = True,
+                   workers: int | None = None) -> FastBatch:
     """Simulate ``m`` designs with the compiled integrator (one run each, as :func:`run_fast`).
 
     Parameters
@@ -397,6 +398,8 @@ def run_fast_batch(Y0: np.ndarray, P: np.ndarray, segs_per_design: Sequence[list
     parallel : bool
         Spread the designs over the machine's cores (threads; the compiled kernel
         releases the GIL).  Results are identical either way.
+    workers : int, optional
+        Threads for ``parallel`` (default: the usable cores).
 
     Returns
     -------
@@ -411,7 +414,7 @@ def run_fast_batch(Y0: np.ndarray, P: np.ndarray, segs_per_design: Sequence[list
     na = moving_states(np.asarray(P, dtype=float))  # the inert cylinder states skipped
     return integrate_batch(MODEL_INTEGRATOR, Y0, P, segs_per_design, t_out, rtol=rtol,
                            atol=atol, jscale=STATE_SCALE, max_steps=max_steps, h_max=h_max,
-                           parallel=parallel, check=check,
+                           parallel=parallel, check=check, n_workers=workers,
                            n_active=int(na[0]) if na.size == 1 else na)
 
 
