@@ -136,3 +136,19 @@ def test_goal_objective_is_picklable_and_optimisable():
     res = minimize(obj, [(-3.0, 3.0)] * 2, budget=1500, seed=1)
     assert res.fun < 5e-3
     assert abs(res.x[0] - 1.0) < 1e-3 and abs(res.x[1]) < 0.07
+
+
+@given(st.lists(st.floats(-1e6, 1e6), min_size=3, max_size=3),
+       st.sampled_from(["absolute", "signed"]))
+def test_one_vector_is_the_row_of_a_batch_to_the_bit(F, form):
+    """One design's vector (the optimisers' every call, on plain floats) gives what its
+    row of a batch gives (numpy on arrays), to the bit, in both forms; a non-finite
+    value is still refused, naming the objective."""
+    sp = spec(form)
+    one = sp(np.array(F))
+    assert type(one) is float
+    assert one == sp(np.array([F, F]))[1]
+    bad = np.array(F)
+    bad[1] = np.nan
+    with pytest.raises(ParameterError, match="dynamic_error"):
+        sp(bad)

@@ -122,7 +122,14 @@ class GoalSpec:
 
         A float for one objective vector, an array for ``(m, n_obj)``.
         """
-        lam = self.lambdas(F)
+        if type(F) is np.ndarray and F.shape == (self.n_obj,) and F.dtype == np.float64:
+            # one design's vector (an optimiser's every evaluation): the same IEEE
+            # arithmetic on Python floats, ~1 us instead of ~20 us of small-array numpy
+            lam = [(f - g) / w for f, g, w in zip(F.tolist(), self.goals, self.weights,
+                                                   strict=True)]
+            if all(math.isfinite(v) for v in lam):
+                return max(map(abs, lam)) if self.form == "absolute" else max(lam)
+        lam = self.lambdas(F)  # (also the check and message of a non-finite value)
         agg = np.max(np.abs(lam) if self.form == "absolute" else lam, axis=-1)
         return float(agg) if np.ndim(agg) == 0 else agg
 
