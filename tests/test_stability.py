@@ -923,3 +923,39 @@ def test_modal_verdicts_are_modal_stability_to_the_bit():
     assert with_broken[0] == got[0] and with_broken[2] == got[1]
     assert not with_broken[1].ok and not with_broken[1].stable
     assert "not finite" in with_broken[1].message
+
+
+def test_nominal_point_from_a_batch_is_the_operating_point_to_the_bit():
+    """A standard test's initial equilibrium in a batch (``BatchResult.initial``) is
+    the nominal operating point the stability objective linearises at: ``nominal_point``
+    returns ``operating_point``'s ``p``, ``u`` and ``y`` to the bit, at 40 and 0 degC,
+    for designs across the optimiser's box; it returns None (and the objective solves
+    the point itself) for the rig test (other hardware), for inputs a bit off, and for
+    a state whose load pressures are not at ``PL_nom``."""
+    from flowdivider.analysis.linearization import nominal_point
+    from flowdivider.simulation import simulate_batch
+    from flowdivider.studies.objectives import DEFAULT_BOUNDS
+
+    names = list(DEFAULT_BOUNDS)
+    lo = np.array([DEFAULT_BOUNDS[n][0] for n in names])
+    hi = np.array([DEFAULT_BOUNDS[n][1] for n in names])
+    X = lo + (hi - lo) * np.random.default_rng(4).random((10, len(names)))
+    designs = [ValveDesign.paper_optimum().with_values(**dict(zip(names, x, strict=True)))
+               for x in X]
+    for temp in (40.0, 0.0):
+        batch = simulate_batch(designs, standard_test(temperature=temp))
+        assert all(ini is not None for ini in batch.initial)
+        for d, (p, u, y) in zip(designs, batch.initial, strict=True):
+            op, ref = nominal_point(d, p, u, y, temp), operating_point(d, temperature=temp)
+            assert op is not None
+            for a, b in ((op.p, ref.p), (op.u, ref.u), (op.y, ref.y)):
+                assert np.array_equal(a, b)
+    p, u, y = batch.initial[0]
+    assert nominal_point(designs[0], p, u, y, 40.0) is None  # built at 0 degC
+    assert nominal_point(designs[0], p, u * (1 + 1e-12), y, 0.0) is None
+    y_off = np.array(y)
+    y_off[m.S_PL1] *= 1 + 1e-6
+    assert nominal_point(designs[0], p, u, y_off, 0.0) is None
+    rig = simulate_batch(designs[:3], rig_test())
+    assert all(nominal_point(d, *ini, 40.0) is None
+               for d, ini in zip(designs[:3], rig.initial, strict=True))

@@ -158,16 +158,31 @@ def loads_at_pressure(p: np.ndarray, qs: float, phi_frac: float, PL: float,
     sets the loads by their gauges.
     """
     flows = desired_flows(qs, phi_frac, float(p[m.P_AO1] / p[m.P_AO2]))
-    cd1 = p[m.P_CD] * math.sqrt(2.0 * (PL - Pc1) / p[m.P_RHO])  # Q / A_L at PL [m/s]
-    cd2 = p[m.P_CD] * math.sqrt(2.0 * (PL - Pc2) / p[m.P_RHO])
     y = None
     for _ in range(8):
-        u = np.array([qs, phi_frac, flows[0] / cd1, flows[1] / cd2, Pc1, Pc2, 0.0, 0.0])
+        u = load_inputs(p, qs, phi_frac, flows, PL, Pc1, Pc2)
         y = (solve or static_equilibrium)(p, u, guess=y)
         flows = _load_flows(p, y, u)
-        if max(abs(y[m.S_PL1] / PL - 1.0), abs(y[m.S_PL2] / PL - 1.0)) < 1e-8:
+        if loads_at(y, PL):
             break
     return u, y
+
+
+def load_inputs(p: np.ndarray, qs: float, phi_frac: float, flows: tuple[float, float],
+                PL: float, Pc1: float = 0.0, Pc2: float = 0.0) -> np.ndarray:
+    """The inputs ``u`` of :func:`loads_at_pressure`'s passes: load orifices
+    ``A_Li = Q_Li / (Cd sqrt(2 (PL - Pc_i) / rho))`` [m^2] (Eq. 1 inverted) passing the
+    branch flows ``flows`` [m^3/s] at ``PL`` [Pa]; the first pass's flows are Eq. 6's
+    (:func:`flowdivider.steady.desired_flows`)."""
+    cd1 = p[m.P_CD] * math.sqrt(2.0 * (PL - Pc1) / p[m.P_RHO])  # Q / A_L at PL [m/s]
+    cd2 = p[m.P_CD] * math.sqrt(2.0 * (PL - Pc2) / p[m.P_RHO])
+    return np.array([qs, phi_frac, flows[0] / cd1, flows[1] / cd2, Pc1, Pc2, 0.0, 0.0])
+
+
+def loads_at(y: np.ndarray, PL: float) -> bool:
+    """:func:`loads_at_pressure`'s test: both load pressures of the state ``y`` at
+    ``PL`` [Pa] to 1e-8 (relative)."""
+    return max(abs(y[m.S_PL1] / PL - 1.0), abs(y[m.S_PL2] / PL - 1.0)) < 1e-8
 
 
 def phi_for_ratio(p: np.ndarray, qs: float, ratio: float, PL: float) -> float:

@@ -335,6 +335,39 @@ def operating_point(
     return OperatingPoint(p=p, y=y, u=u, design=d, temperature=temp)
 
 
+
+def nominal_point(design: ValveDesign, p: np.ndarray, u: np.ndarray, y: np.ndarray,
+                  temperature: float = RATED_TEMPERATURE) -> OperatingPoint | None:
+    """:func:`operating_point` of ``design`` at ``temperature`` (its defaults: half
+    angle, nominal flow, both loads at ``PL_nom``, no back-pressure, every effect) from
+    an equilibrium solved already, when that is the one it would solve, else None.
+
+    ``(p, u, y)`` is it when ``p`` and ``u`` are, to the bit, the parameters and the
+    first pass's inputs of :func:`~flowdivider.deadband.loads_at_pressure`
+    (:func:`~flowdivider.deadband.load_inputs`), ``y`` passes its test
+    (:func:`~flowdivider.deadband.loads_at`: no second pass) and ``y`` came from the
+    compiled Newton from the ideal-model guess (:func:`~flowdivider.simulation.fast.
+    settled_state`'s first try; the caller vouches for that): a standard test's initial
+    point in a batch (:attr:`~flowdivider.simulation.BatchResult.initial`).  The
+    check costs a parameter build (~15 us), the solve it saves ~40 us.
+    """
+    from flowdivider.deadband import load_inputs, loads_at
+    from flowdivider.sizing import size_design
+    from flowdivider.steady import desired_flows
+
+    temp = check_temperature(temperature)
+    p_nom = m.build_params(design, m.Effects(), sizing=size_design(design), temperature=temp)
+    if not np.array_equal(p_nom, p):
+        return None
+    qs, PL = float(design.Qs_nom), float(design.PL_nom)
+    flows = desired_flows(qs, 0.5, float(p_nom[m.P_AO1] / p_nom[m.P_AO2]))
+    u_nom = load_inputs(p_nom, qs, 0.5, flows, PL, 0.0, 0.0)
+    if not (np.array_equal(u_nom, u) and loads_at(y, PL)):
+        return None
+    return OperatingPoint(p=p_nom, y=np.array(y, dtype=float), u=u_nom, design=design,
+                          temperature=temp)
+
+
 def scenario_operating_point(prepared, t: float = 0.0, friction_offset: float = 0.0
                              ) -> OperatingPoint:
     """The static equilibrium of a prepared scenario at its inputs at time ``t``.
@@ -562,5 +595,6 @@ def linearize(
 __all__ = [
     "LIN_STATES", "LIN_STATES_SLIDING", "N_LIN", "TEMPERATURE_RANGE", "Linearization",
     "OperatingPoint", "check_temperature", "linearize", "linearize_state",
-    "numerical_jacobian", "operating_point", "scenario_operating_point", "valve_jacobian",
+    "nominal_point", "numerical_jacobian", "operating_point", "scenario_operating_point",
+    "valve_jacobian",
 ]

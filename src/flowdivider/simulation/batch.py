@@ -77,6 +77,7 @@ class _Collector:
         self.results: list = [None] * n
         self.status = np.zeros(n, dtype=np.int64)
         self.messages = [""] * n
+        self.initial: list = [None] * n
 
     def fail(self, i: int, code: RunStatus, message: str) -> None:
         self.status[i], self.messages[i] = int(code), message
@@ -139,7 +140,8 @@ class _Collector:
                                                      s, self.opt.effects)
 
     def result(self) -> BatchResult:
-        return BatchResult(self.summaries, self.results, self.status, self.messages)
+        return BatchResult(self.summaries, self.results, self.status, self.messages,
+                           self.initial)
 
 
 def simulate_batch(designs: Sequence[ValveDesign], scenario: Scenario | None = None,
@@ -333,13 +335,17 @@ def _fast_launch(acc: _Collector, preps: dict[int, Prepared], executor,
     Y0, ok = equilibrium_fast_batch(guesses_nb(P, U0), P, U0)
     run = []
     for k, i in enumerate(idx):
-        if not ok[k]:  # fall back to the robust (scipy) static solve
+        if ok[k]:
+            acc.initial[i] = (P[k], U0[k], Y0[k])
+        else:  # fall back to the robust (scipy) static solve
             try:
                 Y0[k] = static_equilibrium(preps[i].p, preps[i].u0)
             except Exception as exc:  # noqa: BLE001 - the design's failure, recorded
                 acc.fail(i, RunStatus.NO_EQUILIBRIUM, _message(exc))
                 continue
         run.append(k)
+    for a in (P, U0, Y0):  # the initial points handed out are read-only views
+        a.flags.writeable = False
     if not run:
         return None
     runs = [preps[idx[k]] for k in run]

@@ -236,13 +236,18 @@ class BatchResult:
     full :class:`SimulationResult` when the batch was run with ``keep_series=True``
     (else None: a thousand full time series would need gigabytes); ``status[i]`` is
     ``RunStatus.OK`` (0) for success, else the :class:`RunStatus` of the stage that
-    failed (see :attr:`codes`); ``messages[i]`` says what failed.
+    failed (see :attr:`codes`); ``messages[i]`` says what failed.  ``initial[i]`` is
+    the run's initial point ``(p, u0, y0)`` (parameters, inputs at ``t = 0`` and their
+    static equilibrium, SI) where the compiled Newton solved it (the fast backend;
+    else None): a caller that needs the same equilibrium (the optimiser's stability
+    objective at a standard test's nominal point) takes it from here.
     """
 
     summaries: list
     results: list
     status: np.ndarray
     messages: list[str]
+    initial: list | None = None
 
     @property
     def ok(self) -> np.ndarray:

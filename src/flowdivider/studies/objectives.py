@@ -113,7 +113,11 @@ def evaluate_designs(designs, scenario=None, backend: str = "fast",
     serially, on threads or on Dask).  A design that fails is an evaluation with ``ok``
     False, never an exception.
     """
-    from flowdivider.analysis.linearization import check_temperature, operating_point
+    from flowdivider.analysis.linearization import (
+        check_temperature,
+        nominal_point,
+        operating_point,
+    )
     from flowdivider.analysis.stability import modal_verdicts
     from flowdivider.scenarios.named import standard_test
     from flowdivider.simulation import simulate_batch
@@ -130,11 +134,15 @@ def evaluate_designs(designs, scenario=None, backend: str = "fast",
     # at once (modal_verdicts: modal_stability's numbers, to the bit)
     verdict: dict[int, ModalVerdict | str] = {}
     ops, where = [], []
+    initial = batch.initial or [None] * len(designs)
     for k, (d, summary) in enumerate(zip(designs, batch.summaries, strict=True)):
         if summary is None:
             continue
-        try:
-            ops.append(operating_point(d, temperature=sc.temperature))
+        try:  # the run's own initial equilibrium when it is the nominal point (the
+            # standard test's, at the same temperature), else solved here
+            op = nominal_point(d, *initial[k], temperature=sc.temperature) if (
+                initial[k] is not None) else None
+            ops.append(op or operating_point(d, temperature=sc.temperature))
             where.append(k)
         except (FlowDividerError, ValueError, ArithmeticError) as exc:
             verdict[k] = f"{type(exc).__name__}: {exc}"
