@@ -99,16 +99,18 @@ class _Collector:
         return preps
 
     def _summarise(self, idx: list[int], preps: list[Prepared], Y,
-                   UO: list[tuple[np.ndarray, np.ndarray]], stats: list[dict]) -> list:
-        """Summaries of runs on one grid (one call for all; one per run only if that
-        fails, recording the failures; their rows are None)."""
+                   UO: list[tuple[np.ndarray, np.ndarray]], stats: list[dict],
+                   rows=None) -> list:
+        """Summaries of runs on one grid (one call for all, with their compiled
+        ``rows`` if made already; one per run only if that fails, recording the
+        failures; their rows are None)."""
         wy, wo, wu = summary_widths(preps)  # a copy, if one is needed, of these only
         UU = stack_rows([u for u, _ in UO], wu)
         OUT = stack_rows([o for _, o in UO], wo)
         Y = stack_rows(Y, wy)
         opt = self.opt
         try:
-            return summaries(preps, Y, OUT, UU, opt.backend, stats, opt.metrics)
+            return summaries(preps, Y, OUT, UU, opt.backend, stats, opt.metrics, rows)
         except Exception:  # noqa: BLE001 - find the run(s) at fault
             rows = []
             for r in range(len(idx)):
@@ -121,17 +123,20 @@ class _Collector:
             return rows
 
     def store(self, idx: list[int], preps: list[Prepared], Ys: Sequence[np.ndarray],
-              UO: list[tuple[np.ndarray, np.ndarray]], stats: list[dict]) -> None:
+              UO: list[tuple[np.ndarray, np.ndarray]], stats: list[dict],
+              rows=None) -> None:
         """Summarise finished runs (records may differ in length: one call per length)
-        and keep the results."""
+        and keep the results.  ``rows``: the runs' compiled numbers, when their
+        steadiness check made them (all the runs, in order, one record length)."""
         groups: dict[int, list[int]] = {}
         for r, Y in enumerate(Ys):
             groups.setdefault(len(Y), []).append(r)
         for rs in groups.values():
-            rows = self._summarise([idx[r] for r in rs], [preps[r] for r in rs],
-                                   [Ys[r] for r in rs], [UO[r] for r in rs],
-                                   [stats[r] for r in rs])
-            for r, s in zip(rs, rows, strict=True):
+            got = self._summarise([idx[r] for r in rs], [preps[r] for r in rs],
+                                  [Ys[r] for r in rs], [UO[r] for r in rs],
+                                  [stats[r] for r in rs],
+                                  rows if len(rs) == len(Ys) else None)
+            for r, s in zip(rs, got, strict=True):
                 if s is None:
                     continue
                 self.summaries[idx[r]] = s
@@ -367,28 +372,33 @@ def _fast_launch(acc: _Collector, preps: dict[int, Prepared], executor,
     return _Job([idx[k] for k in run], runs, executor.submit(work))
 
 
-def _until_steady(acc: _Collector, runs: list[Prepared], b) -> list:
+def _until_steady(acc: _Collector, runs: list[Prepared], b) -> tuple[list, object]:
     """A chunk's runs after their first record (``b``): the failed ones' messages,
-    the others continued until steady (only those, together) with their outputs."""
+    the others continued until steady (only those, together) with their outputs; and
+    the steadiness check's :class:`~flowdivider.simulation.postprocess.Rows` when it
+    covered every run, none failed and none was continued (the summaries' own), else
+    None."""
     opt = acc.opt
     outputs = series if opt.keep_series else load_flows  # summaries read QL1, QL2 only
     good = [j for j in range(len(runs)) if b.status[j] == 0]
     stats = [run_stats(n_steps=int(b.n_steps[j]), n_rejected=int(b.n_rejected[j]),
                        n_jac=int(b.n_jac[j]), n_segments=len(runs[j].segs))
              for j in good]
+    kept: list = []
     got = until_steady([runs[j] for j in good], [b.Y[j] for j in good], stats, "fast",
-                       opt.rtol, opt.atol, opt.parallel, outputs) if good else []
+                       opt.rtol, opt.atol, opt.parallel, outputs,
+                       kept if len(good) == len(runs) else None) if good else []
     done: list = [str(b.messages[j]) for j in range(len(runs))]
     for j, g in zip(good, got, strict=True):
         done[j] = g
-    return done
+    return done, (kept[0] if kept else None)
 
 
 def _fast_collect(acc: _Collector, job: _Job | None) -> None:
     """Record a chunk's failures and store the summaries of its finished runs."""
     if job is None:
         return
-    done = _until_steady(acc, job.preps, job.future.result())
+    done, rows = _until_steady(acc, job.preps, job.future.result())
     good = []
     for j, i in enumerate(job.idx):
         if isinstance(done[j], str):
@@ -399,4 +409,4 @@ def _fast_collect(acc: _Collector, job: _Job | None) -> None:
         return
     acc.store([job.idx[j] for j in good], [done[j][0] for j in good],
               [done[j][1] for j in good], [done[j][3] for j in good],
-              [done[j][2] for j in good])
+              [done[j][2] for j in good], rows if len(good) == len(done) else None)

@@ -230,7 +230,8 @@ def continue_runs(preps: Sequence[Prepared], Ys: Sequence[np.ndarray], backend: 
 
 def until_steady(preps: Sequence[Prepared], Ys: Sequence[np.ndarray], stats: Sequence[dict],
                  backend: str, rtol: float = RTOL, atol: np.ndarray | None = None,
-                 parallel: bool = True, outputs=None) -> list[tuple | str]:
+                 parallel: bool = True, outputs=None, rows_out: list | None = None
+                 ) -> list[tuple | str]:
     """Continue runs that share an output grid, round by round, until each is steady or
     at its record limit (:func:`needs_longer_record`).
 
@@ -241,8 +242,20 @@ def until_steady(preps: Sequence[Prepared], Ys: Sequence[np.ndarray], stats: Seq
     out)`` are ``outputs(prep, Y)`` of the final record (default
     :func:`~flowdivider.simulation.postprocess.load_flows`; pass ``series`` for every
     output), computed once: the check of the last round reuses them.
+
+    ``rows_out``: a list to which the check's compiled numbers
+    (:class:`~flowdivider.simulation.postprocess.Rows`, with the state means) are
+    appended when one check covered every run and continued none: those of the
+    runs' :func:`~flowdivider.simulation.postprocess.summaries` (``rows=``), which
+    then need not make them again (as ``simulate`` does for one run).
     """
-    from flowdivider.simulation.postprocess import load_flows, load_flows_rows, verdicts
+    from flowdivider.simulation.postprocess import (
+        Rows,
+        load_flows,
+        load_flows_rows,
+        summary_widths,
+        verdicts,
+    )
 
     outputs = outputs or load_flows
     if outputs is load_flows and len(preps) > 1:  # all at once: rows of one array each
@@ -253,18 +266,26 @@ def until_steady(preps: Sequence[Prepared], Ys: Sequence[np.ndarray], stats: Seq
     res: list = [(p, Y, st, uo) for p, Y, st, uo in zip(preps, Ys, stats, UO, strict=True)]
     # a fixed record, or one at its limit, is never continued: no check needed
     todo = [r for r, p in enumerate(preps) if needs_longer_record(p, False, True)]
+    first = rows_out is not None and len(todo) == len(preps)
     while todo:
         # the check reads v, Q_L1, Q_L2 and Q_s only: whole histories where they are
         # one block (a view), else a copy of just the leading columns that hold them
         # (indices unchanged)
-        v = verdicts([res[r][0] for r in todo],
-                     stack_rows([res[r][1] for r in todo], m.S_V + 1),
-                     stack_rows([res[r][3][1] for r in todo], max(m.O_QL1, m.O_QL2) + 1),
-                     stack_rows([res[r][3][0] for r in todo], m.U_QS + 1))
+        ps = [res[r][0] for r in todo]
+        Y = stack_rows([res[r][1] for r in todo], m.S_V + 1)
+        OUT = stack_rows([res[r][3][1] for r in todo], max(m.O_QL1, m.O_QL2) + 1)
+        UU = stack_rows([res[r][3][0] for r in todo], m.U_QS + 1)
+        rows = None
+        if first and Y.shape[-1] >= summary_widths(ps)[0]:  # whole histories: the
+            rows = Rows(ps, Y, OUT, UU)  # summaries' numbers too (state means and all)
+        v = verdicts(ps, Y, OUT, UU, rows)
         todo = [r for r, (steady, stable) in zip(todo, v, strict=True)
                 if needs_longer_record(res[r][0], steady, stable)]
         if not todo:
+            if rows is not None:
+                rows_out.append(rows)  # type: ignore[union-attr]
             break
+        first = False
         got = continue_runs([res[r][0] for r in todo], [res[r][1] for r in todo], backend,
                             rtol, atol, parallel)
         for r, g in zip(todo, got, strict=True):
