@@ -117,6 +117,10 @@ def _check_shapes(m_runs: int, n: int, Y: np.ndarray, OUT: np.ndarray, UU: np.nd
 #: ``cols``): the load flows in the outputs, Q_s in the inputs, the spool speed and the
 #: averaged states in the states
 _CORE_COLUMNS = np.array([m.O_QL1, m.O_QL2, m.U_QS, m.S_V, *_STATE_COLUMNS], dtype=np.int64)
+#: :func:`summary_widths` without cylinders and with them (their positions read too)
+_WIDTHS = (int(max(_CORE_COLUMNS[3:])) + 1, int(max(_CORE_COLUMNS[:2])) + 1,
+           int(_CORE_COLUMNS[2]) + 1)
+_WIDTHS_SYNC = (max(_WIDTHS[0], m.S_Y1 + 1, m.S_Y2 + 1), *_WIDTHS[1:])
 
 
 def summary_widths(preps: Sequence[Prepared]) -> tuple[int, int, int]:
@@ -125,11 +129,9 @@ def summary_widths(preps: Sequence[Prepared]) -> tuple[int, int, int]:
     for runs with cylinders (:func:`_add_sync`)."""
     from flowdivider.analysis.sync import has_cylinders
 
-    c = _CORE_COLUMNS
-    y = int(max(c[3:])) + 1
     if any(has_cylinders(p.p) for p in preps):
-        y = max(y, m.S_Y1 + 1, m.S_Y2 + 1)
-    return y, int(max(c[0], c[1])) + 1, int(c[2]) + 1
+        return _WIDTHS_SYNC
+    return _WIDTHS
 
 
 class Rows:
