@@ -331,3 +331,52 @@ def test_a_failing_stage_is_recorded_for_that_design_only(monkeypatch, stage):
     assert np.isnan(batch.metric("ess_percent")[1])
     for i in (0, 2):  # the others complete, with the numbers of the clean batch
         _same_summary(batch.summaries[i], clean.summaries[i], rel=1e-12)
+
+
+def test_meanwhile_runs_once_with_the_initial_points_on_every_path():
+    """``simulate_batch(meanwhile=f)`` calls ``f(initial)`` exactly once, with the
+    batch's initial points, on every path: one design (on the helper thread while the
+    kernel integrates), many designs in chunks, a refused design alone, no design, the
+    reference backend; a batch run inside ``f`` (on the helper) still completes (its
+    own ``f`` inline: nothing queues behind the work that waits for it); an exception
+    of ``f`` reaches the caller; the results are those of a batch without ``f``."""
+    import threading
+
+    base = fd.ValveDesign.paper_optimum()
+    refused = base.with_values(b=0.02, h_g=0.005)
+    sc = standard_test()
+    cases = {"one": [base], "chunks": [base, refused] + [base.with_values(r=0.012)] * 12,
+             "refused": [refused], "none": []}
+    for name, designs in cases.items():
+        calls = []
+
+        def f(initial, calls=calls):
+            calls.append((list(initial), threading.current_thread().name))
+
+        got = simulate_batch(designs, sc, meanwhile=f)
+        assert len(calls) == 1, name
+        assert calls[0][0] == list(got.initial), name
+        assert got.summaries == simulate_batch(designs, sc).summaries, name
+        assert [ini is not None for ini in got.initial] == [bool(s) for s in got.summaries]
+        on_helper = calls[0][1].startswith("flowdivider-meanwhile")
+        assert on_helper is (name == "one"), name
+    calls.clear()
+    simulate_batch([base], sc, "scipy", meanwhile=f)
+    assert len(calls) == 1 and calls[0][0] == [None]
+
+    inner = []
+
+    def nested(initial):
+        inner.append(simulate_batch([base], sc, meanwhile=lambda ini: inner.append(ini)))
+
+    simulate_batch([base], sc, meanwhile=nested)
+    assert len(inner) == 2 and inner[1].ok.all()
+
+    def boom(initial):
+        raise ZeroDivisionError("meanwhile failed")
+
+    for designs in ([base], [base] * 12, []):
+        with pytest.raises(ZeroDivisionError, match="meanwhile failed"):
+            simulate_batch(designs, sc, meanwhile=boom)
+    with pytest.raises(ParameterError, match="meanwhile"):
+        simulate_batch([base], sc, meanwhile=3)

@@ -22,8 +22,10 @@ longer part).
 
 from __future__ import annotations
 
+import os
 import sys
-from collections.abc import Iterable, Iterator, Sequence
+import threading
+from collections.abc import Callable, Iterable, Iterator, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -153,7 +155,8 @@ def simulate_batch(designs: Sequence[ValveDesign], scenario: Scenario | None = N
                    backend: str = "fast", *, effects: m.Effects | None = None,
                    rtol: float = RTOL, atol: np.ndarray | None = None,
                    metrics: bool = True, parallel: bool = True, keep_series: bool = False,
-                   chunk: int = 100) -> BatchResult:
+                   chunk: int = 100, meanwhile: Callable[[list], object] | None = None
+                   ) -> BatchResult:
     """A population, Monte Carlo sample or sweep of designs through one scenario.
 
     With ``backend="fast"`` the designs are integrated by the compiled core on a pool
@@ -185,6 +188,13 @@ def simulate_batch(designs: Sequence[ValveDesign], scenario: Scenario | None = N
     chunk : int
         Most designs per chunk (> 0; the fast backend's pipeline cuts smaller ones,
         :func:`_chunks`).
+    meanwhile : callable, optional
+        ``meanwhile(initial)``, called once with :attr:`BatchResult.initial` (each
+        design's initial point, or None) before this returns: work that needs the
+        initial points but not the runs (the optimiser's stability objective).  For a
+        batch of one chunk it runs on a helper thread while the compiled core
+        integrates (it releases the GIL: the work costs next to no time on two
+        cores); otherwise on this thread, after the runs.  Its exception propagates.
 
     Returns
     -------
@@ -204,6 +214,8 @@ def simulate_batch(designs: Sequence[ValveDesign], scenario: Scenario | None = N
         of_type(name, flag, bool | np.bool_, "True or False")
     if isinstance(chunk, bool) or not isinstance(chunk, int | np.integer) or chunk < 1:
         raise ParameterError(f"chunk = {chunk!r} must be a whole number >= 1")
+    if meanwhile is not None and not callable(meanwhile):
+        raise ParameterError(f"meanwhile = {_short(meanwhile)} must be a callable or None")
     opt = _Options(backend, effects, rtol, ATOL if atol is None else np.asarray(atol, float),
                    metrics, parallel, keep_series)
     acc = _Collector(len(designs), opt)
@@ -218,10 +230,23 @@ def simulate_batch(designs: Sequence[ValveDesign], scenario: Scenario | None = N
             for i, prep in acc.prepare(scenario, designs, idx).items():
                 _run_reference(acc, i, prep)
     elif len(chunks) == 1:  # nothing to overlap: no background thread (an optimiser's
-        # one-point rounds would pay ~1.5 ms of thread start and hand-over each)
+        # one-point rounds would pay ~1.5 ms of thread start and hand-over each); the
+        # caller's ``meanwhile`` on the helper thread while the kernel integrates here
         with _short_switch_interval():
-            _fast_collect(acc, _fast_launch(acc, acc.prepare(scenario, designs, chunks[0]),
-                                            None))
+            job = _fast_launch(acc, acc.prepare(scenario, designs, chunks[0]), None,
+                               alongside=None if _on_helper() else meanwhile)
+            side = None if job is None else job.side
+            try:
+                _fast_collect(acc, job)
+            except BaseException:
+                if side is not None:
+                    side.exception()  # waits (the exception in flight is the one told)
+                raise
+            if side is not None:
+                side.result()  # waits; its own exception, if it raised
+        if meanwhile is not None and (job is None or job.side is None):  # not run yet
+            meanwhile(acc.initial)
+        return acc.result()
     else:
         # the first chunk on every core (nothing to collect yet), the others on one
         # core fewer: the collecting thread keeps a core of its own
@@ -234,6 +259,8 @@ def simulate_batch(designs: Sequence[ValveDesign], scenario: Scenario | None = N
                 _fast_collect(acc, pending)
                 pending = job
             _fast_collect(acc, pending)
+    if meanwhile is not None:
+        meanwhile(acc.initial)
     return acc.result()
 
 
@@ -318,15 +345,46 @@ def _short_switch_interval() -> Iterator[None]:
 @dataclass
 class _Job:
     """A chunk whose first integration runs in the background (``future``: its
-    :class:`~flowdivider.simulation.fast.FastBatch`)."""
+    :class:`~flowdivider.simulation.fast.FastBatch`); ``side``: the caller's
+    ``meanwhile`` running alongside, if any."""
 
     idx: list[int]
     preps: list[Prepared]
     future: Future
+    side: Future | None = None
+
+
+#: the process's helper thread for ``meanwhile`` (with the pid that started it: a
+#: forked child inherits the executor but not its thread, and would wait for ever)
+_helper: tuple[int, ThreadPoolExecutor] | None = None
+_helper_lock = threading.Lock()
+
+
+def _on_helper() -> bool:
+    """True on the helper thread itself (a batch run by a ``meanwhile``: its own
+    ``meanwhile`` runs inline, never queued behind the work that waits for it)."""
+    return threading.current_thread().name.startswith(_HELPER_NAME)
+
+
+_HELPER_NAME = "flowdivider-meanwhile"
+
+
+def _helper_thread() -> ThreadPoolExecutor:
+    """The one thread that runs the callers' ``meanwhile`` work, started on first use
+    (a thread start costs ~1.5 ms here, a hand-over ~0.1 ms); calls from several
+    threads share it (their work queues)."""
+    global _helper
+    pid = os.getpid()
+    with _helper_lock:
+        if _helper is None or _helper[0] != pid:
+            _helper = (pid, ThreadPoolExecutor(max_workers=1,
+                                               thread_name_prefix=_HELPER_NAME))
+        return _helper[1]
 
 
 def _fast_launch(acc: _Collector, preps: dict[int, Prepared], executor,
-                 workers: int | None = None) -> _Job | None:
+                 workers: int | None = None, alongside: Callable[[list], object] | None = None
+                 ) -> _Job | None:
     """Initial equilibria of a chunk (compiled Newton, scipy fallback), then its
     integration and outputs submitted to ``executor`` (None: run here and now)."""
     from flowdivider.simulation._outputs import guesses_nb
@@ -366,9 +424,16 @@ def _fast_launch(acc: _Collector, preps: dict[int, Prepared], executor,
                               check=False, workers=workers)
 
     if executor is None:
+        side = None if alongside is None else _helper_thread().submit(alongside,
+                                                                      acc.initial)
         done: Future = Future()
-        done.set_result(work())
-        return _Job([idx[k] for k in run], runs, done)
+        try:
+            done.set_result(work())
+        except BaseException:
+            if side is not None:
+                side.exception()  # waits: never work left running unobserved
+            raise
+        return _Job([idx[k] for k in run], runs, done, side)
     return _Job([idx[k] for k in run], runs, executor.submit(work))
 
 

@@ -129,24 +129,26 @@ def evaluate_designs(designs, scenario=None, backend: str = "fast",
             # scenario's output grid and sizes are cached per instance
             sc = sc.with_options(temperature=temperature)
     designs = list(designs)
-    batch = simulate_batch(designs, sc, backend=backend)
-    # the simulated designs' nominal operating points, then their eigenvalue verdicts
-    # at once (modal_verdicts: modal_stability's numbers, to the bit)
     verdict: dict[int, ModalVerdict | str] = {}
-    ops, where = [], []
-    initial = batch.initial or [None] * len(designs)
-    for k, (d, summary) in enumerate(zip(designs, batch.summaries, strict=True)):
-        if summary is None:
-            continue
-        try:  # the run's own initial equilibrium when it is the nominal point (the
-            # standard test's, at the same temperature), else solved here
-            op = nominal_point(d, *initial[k], temperature=sc.temperature) if (
-                initial[k] is not None) else None
-            ops.append(op or operating_point(d, temperature=sc.temperature))
-            where.append(k)
-        except (FlowDividerError, ValueError, ArithmeticError) as exc:
-            verdict[k] = f"{type(exc).__name__}: {exc}"
-    verdict.update(zip(where, modal_verdicts(ops), strict=True))
+
+    def stabilities(initial: list) -> None:
+        # each design's nominal operating point (the run's own initial equilibrium
+        # when it is that point: the standard test's at the same temperature; else
+        # solved here), then the eigenvalue verdicts of all at once (modal_verdicts:
+        # modal_stability's numbers, to the bit); for a one-design round on the helper
+        # thread while the run integrates (simulate_batch's ``meanwhile``)
+        ops, where = [], []
+        for k, d in enumerate(designs):
+            try:
+                op = nominal_point(d, *initial[k], temperature=sc.temperature) if (
+                    initial[k] is not None) else None
+                ops.append(op or operating_point(d, temperature=sc.temperature))
+                where.append(k)
+            except (FlowDividerError, ValueError, ArithmeticError) as exc:
+                verdict[k] = f"{type(exc).__name__}: {exc}"
+        verdict.update(zip(where, modal_verdicts(ops), strict=True))
+
+    batch = simulate_batch(designs, sc, backend=backend, meanwhile=stabilities)
     evs = []
     for k, (summary, msg) in enumerate(zip(batch.summaries, batch.messages, strict=True)):
         if summary is None:
