@@ -63,6 +63,13 @@ def _field_checks(cls: type) -> tuple[tuple[str, float, float, bool, bool, str],
     return tuple(out)
 
 
+@functools.cache
+def _field_names(cls: type) -> frozenset[str]:
+    """The field names of the :class:`ValveDesign` class ``cls`` (for the check of
+    :meth:`ValveDesign.with_values`, which an optimiser calls for every candidate)."""
+    return frozenset(f.name for f in dataclasses.fields(cls))
+
+
 @dataclass(frozen=True)
 class ValveDesign:
     """A variable-ratio 2D flow divider valve (Wiens et al.), all SI.
@@ -260,11 +267,12 @@ class ValveDesign:
     def with_values(self, **values: Any) -> ValveDesign:
         """A copy with some parameters changed; unknown names are refused (with the
         nearest known name)."""
-        known = self.names()
+        known = _field_names(type(self))
         for k in values:
             if k not in known:
-                raise ParameterError(f"unknown design parameter {k!r}{_did_you_mean(k, known)}; "
-                                     f"known: {', '.join(sorted(known))}")
+                names = self.names()
+                raise ParameterError(f"unknown design parameter {k!r}{_did_you_mean(k, names)}; "
+                                     f"known: {', '.join(sorted(names))}")
         clean = {k: _number(k, v) for k, v in values.items()}
         return dataclasses.replace(self, **clean)
 
