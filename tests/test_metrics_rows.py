@@ -18,10 +18,12 @@ import numpy as np
 import pytest
 
 import flowdivider as fd
+from flowdivider import model as m
 from flowdivider.analysis.metrics import METRIC_KEYS, step_metrics, step_metrics_batch
 from flowdivider.errors import ParameterError, SolverError
 from flowdivider.scenarios.named import rig_test, standard_test
 from flowdivider.simulation import RunStatus, simulate, simulate_batch
+from flowdivider.steady import static_equilibrium
 
 # ---------------------------------------------------------------------------------------
 # the vectorised core on closed-form responses
@@ -355,9 +357,22 @@ def test_meanwhile_runs_once_with_the_initial_points_on_every_path():
 
         got = simulate_batch(designs, sc, meanwhile=f)
         assert len(calls) == 1, name
-        assert calls[0][0] == list(got.initial), name
+        assert len(calls[0][0]) == len(got.initial) == len(designs), name
+        for seen, ini, d, s in zip(calls[0][0], got.initial, designs, got.summaries,
+                                   strict=True):
+            assert (seen is None) is (ini is None) is (s is None), name
+            if ini is None:
+                continue
+            p, u0, y0 = ini  # the run's own parameters and inputs, its equilibrium
+            prep = sc.prepare(d)
+            assert np.array_equal(p, prep.p) and np.array_equal(u0, prep.u0), name
+            # the compiled Newton's equilibrium: MINPACK's on the same residual, to
+            # its tolerance (both stop at scaled residuals below 1e-9)
+            ref = static_equilibrium(p, u0)
+            assert np.all(np.abs(y0 - ref) <= 1e-6 * m.STATE_SCALE + 1e-7 * np.abs(ref))
+            assert all(np.array_equal(a, b) for a, b in zip(seen, ini, strict=True))
+            assert not any(a.flags.writeable for a in ini), name  # read-only
         assert got.summaries == simulate_batch(designs, sc).summaries, name
-        assert [ini is not None for ini in got.initial] == [bool(s) for s in got.summaries]
         on_helper = calls[0][1].startswith("flowdivider-meanwhile")
         assert on_helper is (name == "one"), name
     calls.clear()

@@ -147,7 +147,7 @@ def test_one_vector_is_the_row_of_a_batch_to_the_bit(F, form):
     sp = spec(form)
     one = sp(np.array(F))
     assert type(one) is float
-    assert one == sp(np.array([F, F]))[1]
+    assert np.float64(one).tobytes() == sp(np.array([F, F]))[1].tobytes()  # -0.0 too
     bad = np.array(F)
     bad[1] = np.nan
     with pytest.raises(ParameterError, match="dynamic_error"):

@@ -913,7 +913,7 @@ def test_modal_verdicts_are_modal_stability_to_the_bit():
         for op, v in zip(ops, got, strict=True):
             ref = modal_stability(op.linearize(friction="sliding"))
             assert v.ok and v == modal_verdicts([op])[0]
-            assert v.min_damping_ratio == float(np.min(ref.damping_ratios))
+            assert v.least_damping_ratio == float(np.min(ref.damping_ratios))
             assert v.spectral_abscissa == float(np.max(ref.eigenvalues.real))
             assert (v.stable, v.tol) == (ref.stable, ref.tol)
     assert not got[-1].stable and got[-1].spectral_abscissa > 0  # the unstable design

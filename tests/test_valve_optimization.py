@@ -24,6 +24,7 @@ from flowdivider.studies.objectives import (
     DEFAULT_WEIGHTS,
     DesignEvaluation,
     ValveObjective,
+    evaluate_designs,
     goal_cost,
     goal_lambdas,
     goal_spec,
@@ -249,3 +250,33 @@ def test_resume_at_another_temperature_is_refused(tmp_path):
         optimize_valve(temperature=40.0, resume=True, **kw)
     again = optimize_valve(temperature=80.0, resume=True, **kw)
     assert again.best == res.best
+
+
+def test_evaluations_in_a_batch_are_each_designs_own():
+    """``evaluate_designs`` of a round with failures in the middle (a refused design,
+    an entry that is no design) gives each design what it gives alone, to the bit, and
+    each simulated design's stability objective is ``modal_stability``'s at its nominal
+    point (least damping ratio over all poles, largest real part), at 40 and 0 degC;
+    the failures are evaluations with ``ok`` False and a message, never an exception."""
+    from flowdivider.analysis.stability import modal_stability
+
+    base = ValveDesign.paper_optimum()
+    rng = np.random.default_rng(8)
+    good = [base.with_values(**{n: lo + (hi - lo) * rng.random()
+                                for n, (lo, hi) in DEFAULT_BOUNDS.items()})
+            for _ in range(10)]
+    designs = good[:3] + [base.with_values(b=0.02, h_g=0.005), "junk"] + good[3:]
+    for temp in (40.0, 0.0):
+        got = evaluate_designs(designs, temperature=temp)
+        assert [e.ok for e in got][3:5] == [False, False]
+        assert "bridge" in got[3].message and "not a ValveDesign" in got[4].message
+        for d, e in zip(designs, got, strict=True):
+            if not isinstance(d, ValveDesign) or not e.ok:
+                continue
+            alone = evaluate_designs([d], temperature=temp)[0]
+            assert dataclasses.replace(e, metrics={}) == dataclasses.replace(alone,
+                                                                              metrics={})
+            assert json.dumps(e.metrics) == json.dumps(alone.metrics)
+            ref = modal_stability(d, temperature=temp)
+            assert e.stability == float(np.min(ref.damping_ratios))
+            assert e.max_real == float(np.max(ref.eigenvalues.real))

@@ -15,12 +15,13 @@ held at), then the linear system there, then its poles and damping
 
 States of the linear model
 --------------------------
-The model has 12 states.  ``Pc1`` and ``Pc2`` are first-order lags of the loads'
+The model has ``N_STATES`` states (the valve's, the load lags and, last, the
+cylinders').  ``Pc1`` and ``Pc2`` are first-order lags of the loads'
 commanded back-pressures, ``dPc/dt = (Pc_cmd - Pc)/tau_load``.  No valve state enters
 their equations, so the Jacobian is block triangular and its eigenvalues are those of
 the valve block plus ``-1/tau_load`` twice, whatever the design.  They say nothing
 about the valve, so they are **dropped consistently**, held at their values in the
-state (inputs); the full 12x12 Jacobian is kept as ``Linearization.A_full``.
+state (inputs); the full Jacobian is kept as ``Linearization.A_full``.
 
 The valve block :data:`LIN_STATES` is ``x, v, Ps, Pa1, Pa2, PL1, PL2, Pb1, Pb2, z``:
 the bristle deflection ``z`` of the LuGre friction is what a **stuck** spool needs
@@ -138,11 +139,11 @@ class Linearization:
         Valve block of the Jacobian, friction treated as ``friction`` says: states
         :data:`LIN_STATES_SLIDING` (``"sliding"``, ``"describing"``, or friction off)
         or :data:`LIN_STATES` (``"stuck"``, bristle included).
-    A_full : (12, 12) array
+    A_full : (N_STATES, N_STATES) array
         The whole Jacobian, load lags (and a dropped ``z``) included.
-    y0 : (12,) array
+    y0 : (N_STATES,) array
         The linearised state.
-    u : (6,) array
+    u : (N_INPUTS,) array
         The inputs held (``flowdivider.model.INPUT_NAMES``).
     p : (N_PARAMS,) array
         The model's parameters (friction switched as simulated).
@@ -161,7 +162,7 @@ class Linearization:
         The states of ``A``.
     scale : array
         Their typical magnitudes (``STATE_SCALE``) [state units].
-    rhs0 : (12,) array or None
+    rhs0 : (N_STATES,) array or None
         The model's derivative at ``(y0, u)`` [state unit/s]: zero at an equilibrium.
     friction_stiffness : float
         The small-signal stiffness of the friction [N/m] (``sigma0`` for a stuck spool).
@@ -233,7 +234,7 @@ class Linearization:
 class OperatingPoint:
     """A state of the model, the inputs it is held at and the model's parameters (SI).
 
-    ``y`` (12 states, :data:`flowdivider.model.STATE_NAMES`), ``u`` (6 inputs,
+    ``y`` (``N_STATES`` states, :data:`flowdivider.model.STATE_NAMES`), ``u`` (the inputs,
     :data:`flowdivider.model.INPUT_NAMES`), ``p`` (:func:`flowdivider.model.build_params`),
     the ``design`` it came from (``None`` if unknown) and the oil ``temperature``
     [degC] of ``p`` (``None`` if unknown).
@@ -437,7 +438,8 @@ def valve_jacobian(p: np.ndarray, y0: np.ndarray, u: np.ndarray, mode: str,
                    x_amp: float | None, rel_step: float
                    ) -> tuple[np.ndarray, np.ndarray, float, list[int], bool]:
     """The arithmetic of :func:`linearize_state` on checked arguments (``mode`` a
-    canonical friction mode, ``y0`` the 12 states): ``(A, A_full, B, idx, bristle)``,
+    canonical friction mode, ``y0`` all ``N_STATES`` states): ``(A, A_full, B, idx,
+    bristle)``,
     the valve block ``A`` over the states ``idx`` (the bristle ``z`` kept iff
     ``bristle``), the whole Jacobian ``A_full`` [state unit/(state unit s)] and the
     friction's viscous damping ``B`` [N s/m], already added to both.
@@ -489,10 +491,10 @@ def linearize_state(
     ----------
     p : (N_PARAMS,) array
         Model parameters, :func:`flowdivider.model.build_params` (or ``Prepared.p``).
-    y : (12,), (10,) or (9,) array
+    y : (N_STATES,), (10,) or (9,) array
         The state (SI); 10 values are the valve states :data:`LIN_STATES`, 9 the first
         nine of them (``z = 0``), with ``Pc1, Pc2`` at ``u``'s commanded values.
-    u : (6,) array
+    u : (N_INPUTS,) array
         Inputs ``Qs`` [m^3/s], ``phi_frac`` [-], ``A_L1, A_L2`` [m^2], ``Pc1_cmd,
         Pc2_cmd`` [Pa].
     design : ValveDesign, optional

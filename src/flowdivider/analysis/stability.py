@@ -280,13 +280,15 @@ class ModalVerdict:
     what :func:`modal_stability` of its sliding linearisation says, without the
     :class:`Linearization` and :class:`Damping` records.
 
-    ``min_damping_ratio``: least ``-Re lambda/|lambda|`` over all poles [-];
+    ``least_damping_ratio``: least ``-Re lambda/|lambda|`` over *all* poles [-] (the
+    objective's; :attr:`Damping.min_damping_ratio` takes the oscillatory poles only, and
+    the two differ when a real pole is the least damped, e.g. an unstable one, -1);
     ``spectral_abscissa``: largest ``Re lambda`` [1/s]; ``stable``: every
     ``Re lambda < -tol``, ``tol = 1e-9 max |lambda|`` [1/s].  ``message`` is empty, or
     says why the point has no verdict (then the numbers are NaN and ``stable`` False).
     """
 
-    min_damping_ratio: float
+    least_damping_ratio: float
     spectral_abscissa: float
     stable: bool
     tol: float
@@ -309,7 +311,10 @@ def modal_verdicts(points: Sequence[OperatingPoint], rel_step: float = 1e-6
     (:func:`flowdivider.studies.objectives.evaluate_designs`).
 
     A point whose Jacobian or eigenvalues are not finite gets a verdict with a
-    ``message``; the others are unaffected.
+    ``message``; the others are unaffected.  The points' ``y`` hold all
+    :data:`~flowdivider.model.N_STATES` states (as :func:`operating_point` gives them;
+    :func:`~flowdivider.analysis.linearization.linearize_state` also takes the valve
+    states alone).
     """
     from flowdivider.analysis.linearization import valve_jacobian
 
@@ -359,7 +364,7 @@ def _verdict_rows(E: np.ndarray) -> list[ModalVerdict]:
             continue
         t = 1e-9 * float(rho[r])
         a = float(absc[r])
-        out.append(ModalVerdict(min_damping_ratio=float(zmin[r]), spectral_abscissa=a,
+        out.append(ModalVerdict(least_damping_ratio=float(zmin[r]), spectral_abscissa=a,
                                 stable=a < -t, tol=t))
     return out
 

@@ -189,12 +189,15 @@ def simulate_batch(designs: Sequence[ValveDesign], scenario: Scenario | None = N
         Most designs per chunk (> 0; the fast backend's pipeline cuts smaller ones,
         :func:`_chunks`).
     meanwhile : callable, optional
-        ``meanwhile(initial)``, called once with :attr:`BatchResult.initial` (each
-        design's initial point, or None) before this returns: work that needs the
-        initial points but not the runs (the optimiser's stability objective).  For a
-        batch of one chunk it runs on a helper thread while the compiled core
-        integrates (it releases the GIL: the work costs next to no time on two
-        cores); otherwise on this thread, after the runs.  Its exception propagates.
+        ``meanwhile(initial)``, called once with a tuple of
+        :attr:`BatchResult.initial` (each design's initial point, read-only, or None)
+        before this returns: work that needs the initial points but not the runs (the
+        optimiser's stability objective).  For a batch of one chunk it runs on a
+        helper thread, shared by the process, while the compiled core integrates here
+        (the kernel releases the GIL: on two cores the work costs next to nothing);
+        otherwise on this thread, after the runs.  Its exception propagates.  It must
+        not wait for a batch that another thread runs (that batch's ``meanwhile``
+        would queue behind it on the helper).
 
     Returns
     -------
@@ -245,7 +248,7 @@ def simulate_batch(designs: Sequence[ValveDesign], scenario: Scenario | None = N
             if side is not None:
                 side.result()  # waits; its own exception, if it raised
         if meanwhile is not None and (job is None or job.side is None):  # not run yet
-            meanwhile(acc.initial)
+            meanwhile(tuple(acc.initial))
         return acc.result()
     else:
         # the first chunk on every core (nothing to collect yet), the others on one
@@ -260,14 +263,15 @@ def simulate_batch(designs: Sequence[ValveDesign], scenario: Scenario | None = N
                 pending = job
             _fast_collect(acc, pending)
     if meanwhile is not None:
-        meanwhile(acc.initial)
+        meanwhile(tuple(acc.initial))
     return acc.result()
 
 
-#: designs in a pipelined batch's first chunk (the collecting thread waits for it) and
-#: the fewest in a later one, and how many later chunks a batch is cut into at least:
-#: an optimiser's 50-design round goes through as 8 + 5 x 9 (measured: ~0.55-0.6 ms a
-#: design instead of ~0.65-0.95 as one chunk; a 1,000-design batch as 8 + 100 + ...)
+#: designs in a pipelined batch's first chunk (the collecting thread waits for it), the
+#: fewest in a later one, and how many later chunks a batch is cut into where ``chunk``
+#: allows: an optimiser's 51-design round goes through as 8 + 4 x 9 + 7 (measured:
+#: ~0.55-0.6 ms a design instead of ~0.65-0.95 as one chunk), a 1,000-design batch as
+#: 8 + 9 x 100 + 92
 FIRST_CHUNK, MIN_CHUNK, LATER_CHUNKS = 8, 8, 5
 
 
@@ -360,6 +364,17 @@ _helper: tuple[int, ThreadPoolExecutor] | None = None
 _helper_lock = threading.Lock()
 
 
+def _forget_helper() -> None:
+    """In a forked child: no helper thread (it was not copied) and a fresh lock (the
+    parent's may have been held by another of its threads at the fork)."""
+    global _helper, _helper_lock
+    _helper, _helper_lock = None, threading.Lock()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_helper)
+
+
 def _on_helper() -> bool:
     """True on the helper thread itself (a batch run by a ``meanwhile``: its own
     ``meanwhile`` runs inline, never queued behind the work that waits for it)."""
@@ -371,8 +386,10 @@ _HELPER_NAME = "flowdivider-meanwhile"
 
 def _helper_thread() -> ThreadPoolExecutor:
     """The one thread that runs the callers' ``meanwhile`` work, started on first use
-    (a thread start costs ~1.5 ms here, a hand-over ~0.1 ms); calls from several
-    threads share it (their work queues)."""
+    (a thread start costs ~1.5 ms here, a hand-over ~0.1 ms).  Calls from several
+    threads share it: their work queues, one piece at a time, so a ``meanwhile`` must
+    not wait for another thread's batch (that batch's ``meanwhile`` would queue behind
+    it)."""
     global _helper
     pid = os.getpid()
     with _helper_lock:
@@ -398,17 +415,18 @@ def _fast_launch(acc: _Collector, preps: dict[int, Prepared], executor,
     Y0, ok = equilibrium_fast_batch(guesses_nb(P, U0), P, U0)
     run = []
     for k, i in enumerate(idx):
-        if ok[k]:
-            acc.initial[i] = (P[k], U0[k], Y0[k])
-        else:  # fall back to the robust (scipy) static solve
+        if not ok[k]:  # fall back to the robust (scipy) static solve
             try:
                 Y0[k] = static_equilibrium(preps[i].p, preps[i].u0)
             except Exception as exc:  # noqa: BLE001 - the design's failure, recorded
                 acc.fail(i, RunStatus.NO_EQUILIBRIUM, _message(exc))
                 continue
         run.append(k)
-    for a in (P, U0, Y0):  # the initial points handed out are read-only views
-        a.flags.writeable = False
+    for a in (P, U0, Y0):  # read-only before any view is handed out (a view made
+        a.flags.writeable = False  # earlier would stay writable)
+    for k, i in enumerate(idx):
+        if ok[k]:  # the compiled Newton's solutions only (nominal_point relies on it)
+            acc.initial[i] = (P[k], U0[k], Y0[k])
     if not run:
         return None
     runs = [preps[idx[k]] for k in run]
@@ -424,8 +442,12 @@ def _fast_launch(acc: _Collector, preps: dict[int, Prepared], executor,
                               check=False, workers=workers)
 
     if executor is None:
-        side = None if alongside is None else _helper_thread().submit(alongside,
-                                                                      acc.initial)
+        side = None
+        if alongside is not None:
+            try:
+                side = _helper_thread().submit(alongside, tuple(acc.initial))
+            except RuntimeError:  # the interpreter is shutting down: the caller runs it
+                side = None
         done: Future = Future()
         try:
             done.set_result(work())

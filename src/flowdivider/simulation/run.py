@@ -245,9 +245,12 @@ def until_steady(preps: Sequence[Prepared], Ys: Sequence[np.ndarray], stats: Seq
 
     ``rows_out``: a list to which the check's compiled numbers
     (:class:`~flowdivider.simulation.postprocess.Rows`, with the state means) are
-    appended when one check covered every run and continued none: those of the
-    runs' :func:`~flowdivider.simulation.postprocess.summaries` (``rows=``), which
-    then need not make them again (as ``simulate`` does for one run).
+    appended when the first check covered every run, read their whole histories (one
+    block of them, or one run) and continued none: those of the runs'
+    :func:`~flowdivider.simulation.postprocess.summaries` (``rows=``), which then need
+    not make them again (as ``simulate`` does for one run).  With the state means the
+    check's finiteness test covers the averaged states too, which a successful
+    integration always leaves finite (the integrator stops at a non-finite state).
     """
     from flowdivider.simulation.postprocess import (
         Rows,

@@ -104,14 +104,15 @@ def evaluate_designs(designs, scenario=None, backend: str = "fast",
                      temperature: float | None = None) -> list[DesignEvaluation]:
     """:func:`evaluate_design` of many designs at once: one
     :func:`~flowdivider.simulation.simulate_batch` (the compiled core on threads, each
-    design's summary the one ``simulate`` gives), then the eigenvalues of every
-    simulated design at its nominal point at once
+    design's summary the one ``simulate`` gives), and the eigenvalues of the simulated
+    designs at their nominal points, all at once
     (:func:`~flowdivider.analysis.stability.modal_verdicts`: the numbers of
     :func:`~flowdivider.analysis.stability.modal_stability`, to the bit, at a third of
-    the cost).  The one path of every evaluation, single or batched, so a point's value
-    does not depend on how it was evaluated (an optimisation gives the same best design
-    serially, on threads or on Dask).  A design that fails is an evaluation with ``ok``
-    False, never an exception.
+    the cost; for a one-design round while the run integrates).  The one path of every
+    evaluation, single or batched, so a point's value does not depend on how it was
+    evaluated (an optimisation gives the same best design serially, on threads or on
+    Dask).  A design that fails is an evaluation with ``ok`` False, never an
+    exception.
     """
     from flowdivider.analysis.linearization import (
         check_temperature,
@@ -131,14 +132,14 @@ def evaluate_designs(designs, scenario=None, backend: str = "fast",
     designs = list(designs)
     verdict: dict[int, ModalVerdict | str] = {}
 
-    def stabilities(initial: list) -> None:
+    def stabilities(which, initial) -> None:
         # each design's nominal operating point (the run's own initial equilibrium
         # when it is that point: the standard test's at the same temperature; else
         # solved here), then the eigenvalue verdicts of all at once (modal_verdicts:
-        # modal_stability's numbers, to the bit); for a one-design round on the helper
-        # thread while the run integrates (simulate_batch's ``meanwhile``)
+        # modal_stability's numbers, to the bit)
         ops, where = [], []
-        for k, d in enumerate(designs):
+        for k in which:
+            d = designs[k]
             try:
                 op = nominal_point(d, *initial[k], temperature=sc.temperature) if (
                     initial[k] is not None) else None
@@ -148,7 +149,13 @@ def evaluate_designs(designs, scenario=None, backend: str = "fast",
                 verdict[k] = f"{type(exc).__name__}: {exc}"
         verdict.update(zip(where, modal_verdicts(ops), strict=True))
 
-    batch = simulate_batch(designs, sc, backend=backend, meanwhile=stabilities)
+    # the designs with an initial point already while they run (for a one-design round
+    # on the helper thread while the kernel integrates: simulate_batch's meanwhile),
+    # the other simulated ones (their initial state solved by the fallback) after
+    batch = simulate_batch(designs, sc, backend=backend, meanwhile=lambda initial: (
+        stabilities([k for k, ini in enumerate(initial) if ini is not None], initial)))
+    stabilities([k for k, s in enumerate(batch.summaries) if s is not None and k not in
+                 verdict], [None] * len(designs))
     evs = []
     for k, (summary, msg) in enumerate(zip(batch.summaries, batch.messages, strict=True)):
         if summary is None:
@@ -164,7 +171,7 @@ def evaluate_designs(designs, scenario=None, backend: str = "fast",
         evs.append(DesignEvaluation(
             ok=True, steady_state_error=float(m["ess_percent"]),
             dynamic_error=abs(float(m["ecudy"])), pressure_loss=float(m["pressure_loss"]),
-            stability=st.min_damping_ratio, stable=stable, max_real=st.spectral_abscissa,
+            stability=st.least_damping_ratio, stable=stable, max_real=st.spectral_abscissa,
             message="" if stable else "unstable (eigenvalues or sustained oscillation)",
             metrics=m))
     return evs
