@@ -252,3 +252,33 @@ def test_pipeline_chunks_cover_the_batch_in_order(n, chunk):
     assert all(len(c) >= min(chunk, b.MIN_CHUNK) for c in chunks[1:-1])
     if chunk * b.LATER_CHUNKS >= n:
         assert len(chunks) - 1 <= b.LATER_CHUNKS
+
+
+@settings(max_examples=40, deadline=None)
+@given(m=st.integers(1, 400), workers=st.integers(1, 4), threads=st.integers(1, 3))
+def test_tasks_are_each_integrated_once_whoever_takes_them(m, workers, threads):
+    """``rosenbrock.Tasks`` (a batch's designs that the collecting thread may help
+    integrate): drained by several threads at once, every design is run exactly once,
+    in runs of designs that tile ``0..m``, and ``wait`` returns only when all are done."""
+    import threading
+    import time
+
+    from flowdivider.simulation.rosenbrock import Tasks
+
+    seen = np.zeros(m, dtype=int)
+    lock = threading.Lock()
+
+    def run(lo, hi):
+        time.sleep(1e-5)
+        with lock:
+            seen[lo:hi] += 1
+
+    tasks = Tasks(run, m, workers)
+    pool = [threading.Thread(target=tasks.drain) for _ in range(threads - 1)]
+    for t in pool:
+        t.start()
+    tasks.drain()
+    tasks.wait()
+    assert seen.tolist() == [1] * m  # all done when wait returns
+    for t in pool:
+        t.join()

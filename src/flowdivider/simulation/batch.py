@@ -11,13 +11,14 @@ integrates chunk ``k`` on its threads (it releases the GIL), the main thread che
 chunk ``k-1`` for steadiness (continuing the runs that need a longer record),
 post-processes it and prepares ``k+1``.  The integrating thread does nothing but
 integrate: with the checks on it too, it had been the pipeline's critical path
-(measured: a 1,000-design batch 5-15 % faster without them).  It integrates the first
-chunk on every core and the later ones on one core fewer, so that the collecting
-thread, whose Python is the longer part of a design, keeps a core of its own; and the
-first chunk is small, so that the collecting thread starts early (:func:`_chunks`).
-An optimiser's 50-design round went from ~0.65-0.95 ms a design in one chunk to
-~0.53-0.62 ms; a 1,000-design batch is unchanged (its kernel, not its Python, is the
-longer part).
+(measured: a 1,000-design batch 5-15 % faster without them).  The integrating thread
+works through a chunk's designs alone while the collecting thread collects the chunk
+before; when the collecting thread would wait, it integrates some of the chunk's
+designs itself (:class:`~flowdivider.simulation.rosenbrock.Tasks`): two busy threads
+on two cores, never three, and no core idle.  The first chunk is small, so that the
+collecting thread starts early (:func:`_chunks`).  Measured alternately: an
+optimiser's 51-design round ~0.52-0.6 ms a design instead of ~0.65-0.95 in one chunk,
+a 1,000-design batch 0.38-0.39 s instead of 0.45-0.53.
 """
 
 from __future__ import annotations
@@ -36,7 +37,6 @@ from flowdivider import model as m
 from flowdivider.design import ValveDesign
 from flowdivider.errors import ParameterError, SolverError
 from flowdivider.scenarios.scenario import Prepared, Scenario
-from flowdivider.simulation._packing import n_workers
 from flowdivider.simulation.postprocess import (
     load_flows,
     series,
@@ -251,14 +251,13 @@ def simulate_batch(designs: Sequence[ValveDesign], scenario: Scenario | None = N
             meanwhile(tuple(acc.initial))
         return acc.result()
     else:
-        # the first chunk on every core (nothing to collect yet), the others on one
-        # core fewer: the collecting thread keeps a core of its own
-        behind = max(1, n_workers() - 1)
+        # the integrating thread works through each chunk's designs alone while this
+        # one collects the chunk before; when this one would wait, it integrates some
+        # of them too (rosenbrock.Tasks): two busy threads, never three
         with _short_switch_interval(), ThreadPoolExecutor(max_workers=1) as bg:
             pending = None
-            for k, idx in enumerate(chunks):
-                job = _fast_launch(acc, acc.prepare(scenario, designs, idx), bg,
-                                   None if k == 0 else behind)
+            for idx in chunks:
+                job = _fast_launch(acc, acc.prepare(scenario, designs, idx), bg)
                 _fast_collect(acc, pending)
                 pending = job
             _fast_collect(acc, pending)
@@ -356,6 +355,28 @@ class _Job:
     preps: list[Prepared]
     future: Future
     side: Future | None = None
+    shared: _Shared | None = None
+
+
+class _Shared:
+    """A background chunk's designs as tasks (:class:`~flowdivider.simulation.
+    rosenbrock.Tasks`), once the integrating thread has made them (``ready``)."""
+
+    def __init__(self) -> None:
+        self.tasks = None
+        self.ready = threading.Event()
+
+    def offer(self, tasks) -> None:
+        self.tasks = tasks
+        self.ready.set()
+
+    def help(self, done: Future) -> None:
+        """Integrate what is left of the chunk on this thread (unless it is done)."""
+        while not self.ready.wait(0.001):
+            if done.done():
+                return
+        if self.tasks is not None:
+            self.tasks.drain()
 
 
 #: the process's helper thread for ``meanwhile`` (with the pid that started it: a
@@ -400,8 +421,7 @@ def _helper_thread() -> ThreadPoolExecutor:
 
 
 def _fast_launch(acc: _Collector, preps: dict[int, Prepared], executor,
-                 workers: int | None = None, alongside: Callable[[list], object] | None = None
-                 ) -> _Job | None:
+                 alongside: Callable[[list], object] | None = None) -> _Job | None:
     """Initial equilibria of a chunk (compiled Newton, scipy fallback), then its
     integration and outputs submitted to ``executor`` (None: run here and now)."""
     from flowdivider.simulation._outputs import guesses_nb
@@ -432,16 +452,23 @@ def _fast_launch(acc: _Collector, preps: dict[int, Prepared], executor,
     runs = [preps[idx[k]] for k in run]
     opt = acc.opt
 
+    shared = _Shared()
+
     def work():
         # the chunk's first record (only the integration: the steadiness rounds follow
         # in the collecting thread, _fast_collect, so that this thread goes straight on
         # to the next chunk's integration); the prepared scenarios' segments and grid
-        # need no second check
-        return run_fast_batch(Y0[run], P[run], [p.segs for p in runs], runs[0].t_out,
-                              opt.rtol, opt.atol, parallel=opt.parallel and len(runs) > 1,
-                              check=False, workers=workers)
+        # need no second check.  In the background its designs are tasks that the
+        # collecting thread helps with when it has nothing else to do
+        try:
+            return run_fast_batch(Y0[run], P[run], [p.segs for p in runs], runs[0].t_out,
+                                  opt.rtol, opt.atol,
+                                  parallel=opt.parallel and len(runs) > 1, check=False,
+                                  share=shared.offer if executor is not None else None)
+        finally:
+            shared.ready.set()  # (also when it failed before offering any task)
 
-    if executor is None:
+    if executor is None:  # here and now: on every core (a pool), nothing to share
         side = None
         if alongside is not None:
             try:
@@ -456,7 +483,7 @@ def _fast_launch(acc: _Collector, preps: dict[int, Prepared], executor,
                 side.exception()  # waits: never work left running unobserved
             raise
         return _Job([idx[k] for k in run], runs, done, side)
-    return _Job([idx[k] for k in run], runs, executor.submit(work))
+    return _Job([idx[k] for k in run], runs, executor.submit(work), shared=shared)
 
 
 def _until_steady(acc: _Collector, runs: list[Prepared], b) -> tuple[list, object]:
@@ -485,6 +512,8 @@ def _fast_collect(acc: _Collector, job: _Job | None) -> None:
     """Record a chunk's failures and store the summaries of its finished runs."""
     if job is None:
         return
+    if job.shared is not None:  # rather than wait: help integrate it
+        job.shared.help(job.future)
     done, rows = _until_steady(acc, job.preps, job.future.result())
     good = []
     for j, i in enumerate(job.idx):

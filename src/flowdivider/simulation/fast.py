@@ -383,7 +383,7 @@ def run_fast_batch(Y0: np.ndarray, P: np.ndarray, segs_per_design: Sequence[list
                    t_out: np.ndarray, rtol: float = 1e-6, atol: np.ndarray | None = None,
                    max_steps: int = 500_000, parallel: bool = True, *,
                    h_max: float | None = None, check: bool = True,
-                   workers: int | None = None) -> FastBatch:
+                   workers: int | None = None, share=None) -> FastBatch:
     """Simulate ``m`` designs with the compiled integrator (one run each, as :func:`run_fast`).
 
     Parameters
@@ -400,6 +400,9 @@ def run_fast_batch(Y0: np.ndarray, P: np.ndarray, segs_per_design: Sequence[list
         releases the GIL).  Results are identical either way.
     workers : int, optional
         Threads for ``parallel`` (default: the usable cores).
+    share : callable, optional
+        ``share(tasks)`` receives the designs as :class:`~flowdivider.simulation.
+        rosenbrock.Tasks` that other threads may help integrate (instead of a pool).
 
     Returns
     -------
@@ -415,7 +418,7 @@ def run_fast_batch(Y0: np.ndarray, P: np.ndarray, segs_per_design: Sequence[list
     return integrate_batch(MODEL_INTEGRATOR, Y0, P, segs_per_design, t_out, rtol=rtol,
                            atol=atol, jscale=STATE_SCALE, max_steps=max_steps, h_max=h_max,
                            parallel=parallel, check=check, n_workers=workers,
-                           n_active=int(na[0]) if na.size == 1 else na)
+                           n_active=int(na[0]) if na.size == 1 else na, share=share)
 
 
 def _build_rhs_kernel(key: float):

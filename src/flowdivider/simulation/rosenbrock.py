@@ -65,6 +65,7 @@ reports.
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -308,11 +309,49 @@ def _message(info: np.ndarray, max_steps: int) -> str:
 #: need the GIL less often: each task starts from Python)
 TASKS_PER_WORKER = 8
 
+
+class Tasks:
+    """A batch's designs cut into tasks (runs of designs) that any thread may take and
+    integrate (:meth:`drain`): the integrating thread and, when it would otherwise
+    wait, another (a batch's collecting thread, :mod:`flowdivider.simulation.batch`).
+    Each design's numbers do not depend on the thread that integrated it."""
+
+    def __init__(self, run, m: int, workers: int) -> None:
+        chunk = max(1, min(32, m // (TASKS_PER_WORKER * workers)))
+        self._bounds = [(i, min(i + chunk, m)) for i in range(0, m, chunk)]
+        self._next = 0
+        self._busy = 0
+        self._run = run
+        self._cond = threading.Condition()
+
+    def drain(self) -> None:
+        """Integrate tasks on this thread until none is left to take."""
+        while True:
+            with self._cond:
+                if self._next >= len(self._bounds):
+                    return
+                lo, hi = self._bounds[self._next]
+                self._next += 1
+                self._busy += 1
+            try:
+                self._run(lo, hi)
+            finally:
+                with self._cond:
+                    self._busy -= 1
+                    self._cond.notify_all()
+
+    def wait(self) -> None:
+        """Until every task is taken and finished (by whichever thread)."""
+        with self._cond:
+            self._cond.wait_for(lambda: self._next >= len(self._bounds) and not self._busy)
+
+
 def _run(integ: Integrator, Y0: np.ndarray, P: np.ndarray, segs_list, t_out, rtol, atol,
          jscale, max_steps, h_max, parallel: bool, workers: int | None, check: bool = True,
-         n_active=None):
+         n_active=None, share=None):
     """Validate (unless ``check`` is False), pack, run the kernel (serially or on
-    threads); the raw info array."""
+    threads; with ``share``, as :class:`Tasks` handed to ``share(tasks)`` first, so
+    that other threads may take some); the raw info array."""
     n = integ.n_states
     NA = _n_active(n_active, Y0.shape[0], n)
     t_start, t_end = segs_list[0][0].t0, segs_list[0][-1].t1
@@ -332,7 +371,12 @@ def _run(integ: Integrator, Y0: np.ndarray, P: np.ndarray, segs_list, t_out, rto
     def run(lo: int, hi: int) -> None:  # one set of work buffers per call (thread)
         integ.kernel(lo, hi, *args, *work_arrays(n, integ.n_inputs, integ.n_out))
 
-    if not parallel or workers == 1 or m < 2:
+    if share is not None:
+        tasks = Tasks(run, m, workers)
+        share(tasks)
+        tasks.drain()
+        tasks.wait()
+    elif not parallel or workers == 1 or m < 2:
         run(0, m)
     else:
         # small chunks handed out dynamically: designs differ in cost
@@ -399,7 +443,7 @@ def integrate_batch(integ: Integrator, Y0, P, segs_per_design, t_out, *, rtol: f
                     atol=None, jscale=None, max_steps: int = 500_000,
                     h_max: float | None = None, parallel: bool = True,
                     n_workers: int | None = None, check: bool = True,
-                    n_active=None) -> FastBatch:
+                    n_active=None, share=None) -> FastBatch:
     """Integrate ``m`` problems with one compiled integrator.
 
     ``segs_per_design`` is one list of segments per design, or a single list shared by
@@ -416,6 +460,9 @@ def integrate_batch(integ: Integrator, Y0, P, segs_per_design, t_out, *, rtol: f
     them: the caller's promise, as the valve's unconnected cylinders, ``model.
     active_states``): they keep their initial values and the step's arithmetic skips
     them.  The same numbers as integrating them (their stages are exact zeros).
+    ``share(tasks)``, if given, receives the batch's :class:`Tasks` before this thread
+    integrates them (instead of a pool): another thread may call ``tasks.drain()`` to
+    take some; this returns when all are done.
     """
     Y0 = np.asarray(Y0, dtype=float)
     P = np.asarray(P, dtype=float)
@@ -423,7 +470,8 @@ def integrate_batch(integ: Integrator, Y0, P, segs_per_design, t_out, *, rtol: f
     Y0 = as_rows("Y0", Y0, m, integ.n_states)
     P = as_rows("P", P, m, P.shape[-1])
     Yout, info, max_steps = _run(integ, Y0, P, segs_list, t_out, rtol, atol, jscale,
-                                 max_steps, h_max, parallel, n_workers, check, n_active)
+                                 max_steps, h_max, parallel, n_workers, check, n_active,
+                                 share)
     return FastBatch(
         Y=Yout, status=info[:, I_STATUS].astype(np.int64),
         n_steps=info[:, I_NACC].astype(np.int64),
