@@ -240,18 +240,20 @@ def test_a_scenario_time_given_as_a_numpy_scalar_still_simulates():
 @given(n=st.integers(0, 3000), chunk=st.integers(1, 300))
 def test_pipeline_chunks_cover_the_batch_in_order(n, chunk):
     """The fast backend's chunks (``batch._chunks``) are the designs in order, each once,
-    none longer than ``chunk``; the first one is small (the collecting thread waits
-    for it), the later ones are at least ``MIN_CHUNK`` (but the last) and, where
-    ``chunk`` allows, no more than ``LATER_CHUNKS`` of them."""
+    none longer than ``chunk``; the first and the last are small (the collecting
+    thread waits for the first, and works alone after the last), the others at least
+    ``MIN_CHUNK`` and, where ``chunk`` allows, no more than ``LATER_CHUNKS`` of them
+    (and the split-off last one)."""
     from flowdivider.simulation import batch as b
 
     chunks = b._chunks(n, chunk)
     assert [i for c in chunks for i in c] == list(range(n))
     assert all(len(c) <= chunk for c in chunks)
     assert len(chunks[0]) <= b.FIRST_CHUNK
+    assert len(chunks[-1]) <= max(2 * b.FIRST_CHUNK, min(chunk, b.MIN_CHUNK))
     assert all(len(c) >= min(chunk, b.MIN_CHUNK) for c in chunks[1:-1])
     if chunk * b.LATER_CHUNKS >= n:
-        assert len(chunks) - 1 <= b.LATER_CHUNKS
+        assert len(chunks) - 1 <= b.LATER_CHUNKS + 1
 
 
 @settings(max_examples=40, deadline=None)

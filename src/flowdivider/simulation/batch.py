@@ -266,25 +266,31 @@ def simulate_batch(designs: Sequence[ValveDesign], scenario: Scenario | None = N
     return acc.result()
 
 
-#: designs in a pipelined batch's first chunk (the collecting thread waits for it), the
-#: fewest in a later one, and how many later chunks a batch is cut into where ``chunk``
-#: allows: an optimiser's 51-design round goes through as 8 + 4 x 9 + 7 (measured:
-#: ~0.55-0.6 ms a design instead of ~0.65-0.95 as one chunk), a 1,000-design batch as
-#: 8 + 9 x 100 + 92
+#: designs in a pipelined batch's first chunk (the collecting thread waits for it) and
+#: last (only the collecting thread works after it), the fewest in a later one, and how
+#: many later chunks a batch is cut into where ``chunk`` allows: an optimiser's
+#: 51-design round goes through as 8 + 4 x 9 + 7 (measured: ~0.55-0.6 ms a design
+#: instead of ~0.65-0.95 as one chunk), a 1,000-design batch as 8 + 9 x 100 + 84 + 8
 FIRST_CHUNK, MIN_CHUNK, LATER_CHUNKS = 8, 8, 5
 
 
 def _chunks(n: int, chunk: int) -> list[range]:
     """The fast backend's chunks of ``n`` designs, none over ``chunk``: a small first
     one, so that the collecting thread starts early, then chunks small enough that
-    the integrating thread stays ahead of it (:data:`FIRST_CHUNK`, :data:`MIN_CHUNK`,
-    :data:`LATER_CHUNKS`).  Where the chunks fall changes no number (the runs are
+    the integrating thread stays ahead of it, and a small last one (:data:`FIRST_CHUNK`,
+    :data:`MIN_CHUNK`, :data:`LATER_CHUNKS`).  Where the chunks fall changes no number (the runs are
     independent; tests/test_metrics_rows.py)."""
     first = min(chunk, FIRST_CHUNK, n)
     if first >= n:
         return [range(n)]
     step = min(chunk, max(MIN_CHUNK, -(-(n - first) // LATER_CHUNKS)))
-    return [range(first)] + [range(c0, min(n, c0 + step)) for c0 in range(first, n, step)]
+    out = [range(first)] + [range(c0, min(n, c0 + step)) for c0 in range(first, n, step)]
+    last = out[-1]
+    if len(last) > 2 * FIRST_CHUNK:  # a small last chunk too: after it only the
+        # collecting thread has work (its Python), the integrating thread none
+        out[-1:] = [range(last.start, last.stop - FIRST_CHUNK),
+                    range(last.stop - FIRST_CHUNK, last.stop)]
+    return out
 
 
 def _short(value: object) -> str:
