@@ -250,7 +250,7 @@ def test_pipeline_chunks_cover_the_batch_in_order(n, chunk):
     assert [i for c in chunks for i in c] == list(range(n))
     assert all(len(c) <= chunk for c in chunks)
     assert len(chunks[0]) <= b.FIRST_CHUNK
-    assert len(chunks[-1]) <= max(2 * b.FIRST_CHUNK, min(chunk, b.MIN_CHUNK))
+    assert len(chunks[-1]) <= 2 * b.LAST_CHUNK
     assert all(len(c) >= min(chunk, b.MIN_CHUNK) for c in chunks[1:-1])
     if chunk * b.LATER_CHUNKS >= n:
         assert len(chunks) - 1 <= b.LATER_CHUNKS + 1
@@ -284,3 +284,80 @@ def test_tasks_are_each_integrated_once_whoever_takes_them(m, workers, threads):
     assert seen.tolist() == [1] * m  # all done when wait returns
     for t in pool:
         t.join()
+
+
+def test_tasks_wait_for_a_task_still_running_and_stop_on_a_failure():
+    """``Tasks.wait`` returns only once a task another thread took has finished (it is
+    held on an event here); a task that raises abandons the rest: the other threads
+    take no more, and ``wait`` raises instead of reporting designs never integrated."""
+    import threading
+    import time
+
+    from flowdivider.simulation.rosenbrock import Tasks
+
+    release, started = threading.Event(), threading.Event()
+    done = []
+
+    def run(lo, hi):
+        if lo == 0:
+            started.set()
+            release.wait()
+        done.append(lo)
+
+    tasks = Tasks(run, 40, 2)
+    other = threading.Thread(target=tasks.drain)
+    other.start()
+    started.wait()
+    tasks.drain()  # the rest, on this thread
+    waiter = threading.Thread(target=tasks.wait)
+    waiter.start()
+    time.sleep(0.05)
+    assert waiter.is_alive()  # task 0 still runs on the other thread
+    release.set()
+    waiter.join(5)
+    other.join(5)
+    assert not waiter.is_alive() and sorted(done) == sorted(set(done)) and 0 in done
+
+    def failing(lo, hi):
+        if lo >= 10:
+            raise ZeroDivisionError("task failed")
+
+    tasks = Tasks(failing, 40, 2)
+    with pytest.raises(ZeroDivisionError):
+        tasks.drain()
+    tasks.drain()  # nothing more is handed out
+    with pytest.raises(RuntimeError, match="abandoned"):
+        tasks.wait()
+
+
+def test_shared_tasks_on_more_threads_give_the_serial_numbers():
+    """A batch whose designs are shared as tasks (``run_fast_batch(share=)``), helped by
+    the sharer's thread and, as on a machine with more cores, a pool of two more
+    threads (``workers=4``), integrates each design to the bit as one serial run does."""
+    import threading
+
+    from flowdivider.simulation._outputs import guesses_nb
+    from flowdivider.simulation.fast import equilibrium_fast_batch, run_fast_batch
+
+    base = fd.ValveDesign.paper_optimum()
+    preps = [standard_test().prepare(base.with_values(r=base.r * (1 + 0.01 * k)))
+             for k in range(12)]
+    P = np.array([p.p for p in preps])
+    U0 = np.array([p.u0 for p in preps])
+    Y0, ok = equilibrium_fast_batch(guesses_nb(P, U0), P, U0)
+    assert ok.all()
+    segs = [p.segs for p in preps]
+    serial = run_fast_batch(Y0, P, segs, preps[0].t_out, parallel=False, check=False)
+    helpers = []
+
+    def share(tasks):
+        t = threading.Thread(target=tasks.drain)
+        t.start()
+        helpers.append(t)
+
+    shared = run_fast_batch(Y0, P, segs, preps[0].t_out, check=False, workers=4,
+                            share=share)
+    for t in helpers:
+        t.join()
+    assert np.array_equal(shared.Y, serial.Y) and (shared.status == 0).all()
+    assert np.array_equal(shared.n_steps, serial.n_steps)

@@ -7,16 +7,18 @@ The summaries come from :func:`~flowdivider.simulation.postprocess.summaries`, t
 that also summarises a single ``simulate``, over whole chunks of designs at once.
 
 With ``backend="fast"`` the chunks run through a pipeline: while the compiled core
-integrates chunk ``k`` on its threads (it releases the GIL), the main thread checks
+integrates chunk ``k`` on a background thread (it releases the GIL), the main thread checks
 chunk ``k-1`` for steadiness (continuing the runs that need a longer record),
 post-processes it and prepares ``k+1``.  The integrating thread does nothing but
 integrate: with the checks on it too, it had been the pipeline's critical path
 (measured: a 1,000-design batch 5-15 % faster without them).  The integrating thread
 works through a chunk's designs alone while the collecting thread collects the chunk
 before; when the collecting thread would wait, it integrates some of the chunk's
-designs itself (:class:`~flowdivider.simulation.rosenbrock.Tasks`): two busy threads
-on two cores, never three, and no core idle.  The first chunk is small, so that the
-collecting thread starts early (:func:`_chunks`).  Measured alternately: an
+designs itself (:class:`~flowdivider.simulation.rosenbrock.Tasks`; beyond two cores
+a pool takes some too): on two cores two busy threads and no core idle (a record that
+is continued is integrated on the pool, meanwhile, a third).  The first and the last
+chunk are small, so that the collecting thread starts early and finishes soon after
+the integrating thread (:func:`_chunks`).  Measured alternately: an
 optimiser's 51-design round ~0.52-0.6 ms a design instead of ~0.65-0.95 in one chunk,
 a 1,000-design batch 0.38-0.39 s instead of 0.45-0.53.
 """
@@ -182,7 +184,8 @@ def simulate_batch(designs: Sequence[ValveDesign], scenario: Scenario | None = N
     backend, effects, rtol, atol, metrics
         As :func:`~flowdivider.simulation.run.simulate`.
     parallel : bool
-        Spread the fast backend's integrations over the cores.
+        Spread the fast backend's integrations over the cores (False: one thread
+        integrates, the collecting thread never helps).
     keep_series : bool
         Keep every design's full :class:`SimulationResult` in ``results``.
     chunk : int
@@ -253,7 +256,7 @@ def simulate_batch(designs: Sequence[ValveDesign], scenario: Scenario | None = N
     else:
         # the integrating thread works through each chunk's designs alone while this
         # one collects the chunk before; when this one would wait, it integrates some
-        # of them too (rosenbrock.Tasks): two busy threads, never three
+        # of them too (rosenbrock.Tasks): on two cores, two busy threads
         with _short_switch_interval(), ThreadPoolExecutor(max_workers=1) as bg:
             pending = None
             for idx in chunks:
@@ -267,29 +270,31 @@ def simulate_batch(designs: Sequence[ValveDesign], scenario: Scenario | None = N
 
 
 #: designs in a pipelined batch's first chunk (the collecting thread waits for it) and
-#: last (only the collecting thread works after it), the fewest in a later one, and how
-#: many later chunks a batch is cut into where ``chunk`` allows: an optimiser's
-#: 51-design round goes through as 8 + 4 x 9 + 7 (measured: ~0.55-0.6 ms a design
-#: instead of ~0.65-0.95 as one chunk), a 1,000-design batch as 8 + 9 x 100 + 84 + 8
-FIRST_CHUNK, MIN_CHUNK, LATER_CHUNKS = 8, 8, 5
+#: its last (only the collecting thread works after it; split off a last chunk of more
+#: than twice that), the fewest in a middle one, and how many middle chunks a batch is
+#: cut into where ``chunk`` allows: an optimiser's 51-design round goes through as
+#: 8 + 4 x 9 + 7 (measured: ~0.55-0.6 ms a design instead of ~0.65-0.95 as one chunk),
+#: a 1,000-design batch as 8 + 9 x 100 + 84 + 8
+FIRST_CHUNK, LAST_CHUNK, MIN_CHUNK, LATER_CHUNKS = 8, 8, 8, 5
 
 
 def _chunks(n: int, chunk: int) -> list[range]:
     """The fast backend's chunks of ``n`` designs, none over ``chunk``: a small first
     one, so that the collecting thread starts early, then chunks small enough that
-    the integrating thread stays ahead of it, and a small last one (:data:`FIRST_CHUNK`,
-    :data:`MIN_CHUNK`, :data:`LATER_CHUNKS`).  Where the chunks fall changes no number (the runs are
-    independent; tests/test_metrics_rows.py)."""
+    the integrating thread stays ahead of it, and a small last one
+    (:data:`FIRST_CHUNK`, :data:`LAST_CHUNK`, :data:`MIN_CHUNK`, :data:`LATER_CHUNKS`).
+    Where the chunks fall changes no number (the runs are independent;
+    tests/test_metrics_rows.py)."""
     first = min(chunk, FIRST_CHUNK, n)
     if first >= n:
         return [range(n)]
     step = min(chunk, max(MIN_CHUNK, -(-(n - first) // LATER_CHUNKS)))
     out = [range(first)] + [range(c0, min(n, c0 + step)) for c0 in range(first, n, step)]
     last = out[-1]
-    if len(last) > 2 * FIRST_CHUNK:  # a small last chunk too: after it only the
+    if len(last) > 2 * LAST_CHUNK:  # a small last chunk too: after it only the
         # collecting thread has work (its Python), the integrating thread none
-        out[-1:] = [range(last.start, last.stop - FIRST_CHUNK),
-                    range(last.stop - FIRST_CHUNK, last.stop)]
+        out[-1:] = [range(last.start, last.stop - LAST_CHUNK),
+                    range(last.stop - LAST_CHUNK, last.stop)]
     return out
 
 
@@ -376,13 +381,16 @@ class _Shared:
         self.tasks = tasks
         self.ready.set()
 
-    def help(self, done: Future) -> None:
-        """Integrate what is left of the chunk on this thread (unless it is done)."""
-        while not self.ready.wait(0.001):
-            if done.done():
-                return
+    def help(self) -> None:
+        """Integrate what is left of the chunk on this thread (``ready`` is always set
+        before the chunk's future completes: the integrating thread's ``finally``)."""
+        self.ready.wait()
         if self.tasks is not None:
-            self.tasks.drain()
+            try:
+                self.tasks.drain()
+            except BaseException:  # an interrupt here: the integrating thread stops
+                self.tasks.abandon()  # too, it does not wait for this one
+                raise
 
 
 #: the process's helper thread for ``meanwhile`` (with the pid that started it: a
@@ -470,7 +478,8 @@ def _fast_launch(acc: _Collector, preps: dict[int, Prepared], executor,
             return run_fast_batch(Y0[run], P[run], [p.segs for p in runs], runs[0].t_out,
                                   opt.rtol, opt.atol,
                                   parallel=opt.parallel and len(runs) > 1, check=False,
-                                  share=shared.offer if executor is not None else None)
+                                  share=shared.offer if executor is not None and
+                                  opt.parallel else None)
         finally:
             shared.ready.set()  # (also when it failed before offering any task)
 
@@ -519,7 +528,7 @@ def _fast_collect(acc: _Collector, job: _Job | None) -> None:
     if job is None:
         return
     if job.shared is not None:  # rather than wait: help integrate it
-        job.shared.help(job.future)
+        job.shared.help()
     done, rows = _until_steady(acc, job.preps, job.future.result())
     good = []
     for j, i in enumerate(job.idx):

@@ -402,7 +402,8 @@ def run_fast_batch(Y0: np.ndarray, P: np.ndarray, segs_per_design: Sequence[list
         Threads for ``parallel`` (default: the usable cores).
     share : callable, optional
         ``share(tasks)`` receives the designs as :class:`~flowdivider.simulation.
-        rosenbrock.Tasks` that other threads may help integrate (instead of a pool).
+        rosenbrock.Tasks` that the sharer's thread may help integrate: this thread and
+        the sharer's, and with ``parallel`` a pool of ``workers - 2`` more.
 
     Returns
     -------

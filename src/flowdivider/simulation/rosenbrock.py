@@ -310,17 +310,26 @@ def _message(info: np.ndarray, max_steps: int) -> str:
 TASKS_PER_WORKER = 8
 
 
+def _bounds(m: int, workers: int) -> list[tuple[int, int]]:
+    """``m`` designs as runs ``(lo, hi)`` for ``workers`` threads: small enough that
+    the threads' loads balance (designs differ in cost), :data:`TASKS_PER_WORKER` each."""
+    chunk = max(1, min(32, m // (TASKS_PER_WORKER * workers)))
+    return [(i, min(i + chunk, m)) for i in range(0, m, chunk)]
+
+
 class Tasks:
     """A batch's designs cut into tasks (runs of designs) that any thread may take and
-    integrate (:meth:`drain`): the integrating thread and, when it would otherwise
+    integrate (:meth:`drain`): the integrating threads and, when it would otherwise
     wait, another (a batch's collecting thread, :mod:`flowdivider.simulation.batch`).
-    Each design's numbers do not depend on the thread that integrated it."""
+    Each design's numbers do not depend on the thread that integrated it.  A task that
+    fails (an exception on any thread) abandons the rest: :meth:`wait` then raises
+    instead of reporting rows that were never integrated."""
 
     def __init__(self, run, m: int, workers: int) -> None:
-        chunk = max(1, min(32, m // (TASKS_PER_WORKER * workers)))
-        self._bounds = [(i, min(i + chunk, m)) for i in range(0, m, chunk)]
+        self._bounds = _bounds(m, workers)
         self._next = 0
         self._busy = 0
+        self._failed = False
         self._run = run
         self._cond = threading.Condition()
 
@@ -328,22 +337,41 @@ class Tasks:
         """Integrate tasks on this thread until none is left to take."""
         while True:
             with self._cond:
-                if self._next >= len(self._bounds):
+                if self._failed or self._next >= len(self._bounds):
                     return
                 lo, hi = self._bounds[self._next]
                 self._next += 1
                 self._busy += 1
             try:
                 self._run(lo, hi)
+            except BaseException:
+                self.abandon()
+                raise
             finally:
                 with self._cond:
                     self._busy -= 1
                     self._cond.notify_all()
 
-    def wait(self) -> None:
-        """Until every task is taken and finished (by whichever thread)."""
+    def abandon(self) -> None:
+        """Stop handing out tasks (a thread failed, or was interrupted)."""
         with self._cond:
-            self._cond.wait_for(lambda: self._next >= len(self._bounds) and not self._busy)
+            self._failed = True
+            self._cond.notify_all()
+
+    def wait(self) -> None:
+        """Until every task is taken and finished (by whichever thread), or abandoned.
+
+        Raises
+        ------
+        RuntimeError
+            When the tasks were abandoned: some designs were not integrated.
+        """
+        with self._cond:
+            self._cond.wait_for(lambda: self._failed or (
+                self._next >= len(self._bounds) and not self._busy))
+            if self._failed:
+                raise RuntimeError("the batch's integration was abandoned: a task failed "
+                                   "or was interrupted on another thread")
 
 
 def _run(integ: Integrator, Y0: np.ndarray, P: np.ndarray, segs_list, t_out, rtol, atol,
@@ -371,19 +399,22 @@ def _run(integ: Integrator, Y0: np.ndarray, P: np.ndarray, segs_list, t_out, rto
     def run(lo: int, hi: int) -> None:  # one set of work buffers per call (thread)
         integ.kernel(lo, hi, *args, *work_arrays(n, integ.n_inputs, integ.n_out))
 
-    if share is not None:
-        tasks = Tasks(run, m, workers)
+    if share is not None:  # this thread, the sharer's and (beyond two cores) a pool
+        tasks = Tasks(run, m, max(workers, 2))
         share(tasks)
-        tasks.drain()
-        tasks.wait()
+        extra = max(0, workers - 2) if parallel and m > 1 else 0
+        with ThreadPoolExecutor(max_workers=max(1, extra)) as ex:
+            helpers = [ex.submit(tasks.drain) for _ in range(extra)]
+            tasks.drain()
+            tasks.wait()
+            for h in helpers:
+                h.result()
     elif not parallel or workers == 1 or m < 2:
         run(0, m)
     else:
         # small chunks handed out dynamically: designs differ in cost
-        chunk = max(1, min(32, m // (TASKS_PER_WORKER * workers)))
-        bounds = [(i, min(i + chunk, m)) for i in range(0, m, chunk)]
         with ThreadPoolExecutor(max_workers=workers) as ex:
-            for _ in ex.map(lambda b: run(*b), bounds):
+            for _ in ex.map(lambda b: run(*b), _bounds(m, workers)):
                 pass
     return Yout, info, max_steps
 
