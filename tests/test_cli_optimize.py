@@ -78,7 +78,9 @@ def test_interrupted_valve_optimisation_resumes_to_the_same_result(tmp_path):
     import sys
     import time
 
-    args = ["--algorithm", "both", "--budget", "150", "--workers", "1", "--no-progress",
+    # a budget that keeps the run going for about a second after the log holds 60
+    # lines (at 150 a run was sometimes done before the signal arrived: a race)
+    args = ["--algorithm", "both", "--budget", "600", "--workers", "1", "--no-progress",
             "--json"]
     base = [sys.executable, "-m", "flowdivider", "optimize", *args]
     full = subprocess.run([*base, "--out", str(tmp_path / "a")], capture_output=True,
@@ -253,7 +255,8 @@ def test_sigint_prints_a_resume_command_that_works(tmp_path):
     import time
 
     out = tmp_path / "run"
-    argv = ["optimize", "--budget", "150", "--workers", "1", "--out", str(out)]
+    # long enough to be interrupted (at 150 a run could end before the signal arrived)
+    argv = ["optimize", "--budget", "600", "--workers", "1", "--out", str(out)]
     proc = subprocess.Popen([sys.executable, "-m", "flowdivider", *argv],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
@@ -274,5 +277,5 @@ def test_sigint_prints_a_resume_command_that_works(tmp_path):
     done = subprocess.run([sys.executable, "-m", "flowdivider", *words[1:], "--json"],
                           capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
-    assert json.loads(done.stdout)["evaluations"] == 300  # 150 per algorithm, completed
+    assert json.loads(done.stdout)["evaluations"] == 1200  # 600 per algorithm, completed
     assert len(log.read_text().splitlines()) > n_cut
