@@ -335,32 +335,21 @@ def test_a_failing_stage_is_recorded_for_that_design_only(monkeypatch, stage):
         _same_summary(batch.summaries[i], clean.summaries[i], rel=1e-12)
 
 
-def test_meanwhile_runs_once_with_the_initial_points_on_every_path():
-    """``simulate_batch(meanwhile=f)`` calls ``f(initial)`` exactly once, with the
-    batch's initial points, on every path: one design (on the helper thread while the
-    kernel integrates), many designs in chunks, a refused design alone, no design, the
-    reference backend; a batch run inside ``f`` (on the helper) still completes (its
-    own ``f`` inline: nothing queues behind the work that waits for it); an exception
-    of ``f`` reaches the caller; the results are those of a batch without ``f``."""
-    import threading
-
+def test_initial_points_are_the_runs_own_on_every_path():
+    """``BatchResult.initial`` holds each run's parameters, inputs and the compiled
+    Newton's equilibrium (read-only), None for a design refused before it, on every
+    path: one design, many designs in chunks, a refused design alone, no design; the
+    reference backend gives None (no compiled Newton: ``nominal_point`` solves again)."""
     base = fd.ValveDesign.paper_optimum()
     refused = base.with_values(b=0.02, h_g=0.005)
     sc = standard_test()
     cases = {"one": [base], "chunks": [base, refused] + [base.with_values(r=0.012)] * 12,
              "refused": [refused], "none": []}
     for name, designs in cases.items():
-        calls = []
-
-        def f(initial, calls=calls):
-            calls.append((list(initial), threading.current_thread().name))
-
-        got = simulate_batch(designs, sc, meanwhile=f)
-        assert len(calls) == 1, name
-        assert len(calls[0][0]) == len(got.initial) == len(designs), name
-        for seen, ini, d, s in zip(calls[0][0], got.initial, designs, got.summaries,
-                                   strict=True):
-            assert (seen is None) is (ini is None) is (s is None), name
+        got = simulate_batch(designs, sc)
+        assert len(got.initial) == len(designs), name
+        for ini, d, s in zip(got.initial, designs, got.summaries, strict=True):
+            assert (ini is None) is (s is None), name
             if ini is None:
                 continue
             p, u0, y0 = ini  # the run's own parameters and inputs, its equilibrium
@@ -370,28 +359,5 @@ def test_meanwhile_runs_once_with_the_initial_points_on_every_path():
             # its tolerance (both stop at scaled residuals below 1e-9)
             ref = static_equilibrium(p, u0)
             assert np.all(np.abs(y0 - ref) <= 1e-6 * m.STATE_SCALE + 1e-7 * np.abs(ref))
-            assert all(np.array_equal(a, b) for a, b in zip(seen, ini, strict=True))
             assert not any(a.flags.writeable for a in ini), name  # read-only
-        assert got.summaries == simulate_batch(designs, sc).summaries, name
-        on_helper = calls[0][1].startswith("flowdivider-meanwhile")
-        assert on_helper is (name == "one"), name
-    calls.clear()
-    simulate_batch([base], sc, "scipy", meanwhile=f)
-    assert len(calls) == 1 and calls[0][0] == [None]
-
-    inner = []
-
-    def nested(initial):
-        inner.append(simulate_batch([base], sc, meanwhile=lambda ini: inner.append(ini)))
-
-    simulate_batch([base], sc, meanwhile=nested)
-    assert len(inner) == 2 and inner[1].ok.all()
-
-    def boom(initial):
-        raise ZeroDivisionError("meanwhile failed")
-
-    for designs in ([base], [base] * 12, []):
-        with pytest.raises(ZeroDivisionError, match="meanwhile failed"):
-            simulate_batch(designs, sc, meanwhile=boom)
-    with pytest.raises(ParameterError, match="meanwhile"):
-        simulate_batch([base], sc, meanwhile=3)
+    assert list(simulate_batch([base], sc, "scipy").initial) == [None]

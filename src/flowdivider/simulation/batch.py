@@ -25,10 +25,9 @@ a 1,000-design batch 0.38-0.39 s instead of 0.45-0.53.
 
 from __future__ import annotations
 
-import os
 import sys
 import threading
-from collections.abc import Callable, Iterable, Iterator, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from concurrent.futures import Future, ThreadPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -157,8 +156,7 @@ def simulate_batch(designs: Sequence[ValveDesign], scenario: Scenario | None = N
                    backend: str = "fast", *, effects: m.Effects | None = None,
                    rtol: float = RTOL, atol: np.ndarray | None = None,
                    metrics: bool = True, parallel: bool = True, keep_series: bool = False,
-                   chunk: int = 100, meanwhile: Callable[[list], object] | None = None
-                   ) -> BatchResult:
+                   chunk: int = 100) -> BatchResult:
     """A population, Monte Carlo sample or sweep of designs through one scenario.
 
     With ``backend="fast"`` the designs are integrated by the compiled core on a pool
@@ -191,17 +189,6 @@ def simulate_batch(designs: Sequence[ValveDesign], scenario: Scenario | None = N
     chunk : int
         Most designs per chunk (> 0; the fast backend's pipeline cuts smaller ones,
         :func:`_chunks`).
-    meanwhile : callable, optional
-        ``meanwhile(initial)``, called once with a tuple of
-        :attr:`BatchResult.initial` (each design's initial point, read-only, or None)
-        before this returns: work that needs the initial points but not the runs (the
-        optimiser's stability objective).  For a batch of one chunk it runs on a
-        helper thread, shared by the process, while the compiled core integrates here
-        (the kernel releases the GIL: on two cores the work costs next to nothing);
-        otherwise on this thread, after the runs.  Its exception propagates.  It must
-        not wait for a batch that another thread runs (that batch's ``meanwhile``
-        would queue behind it on the helper).
-
     Returns
     -------
     BatchResult
@@ -220,8 +207,6 @@ def simulate_batch(designs: Sequence[ValveDesign], scenario: Scenario | None = N
         of_type(name, flag, bool | np.bool_, "True or False")
     if isinstance(chunk, bool) or not isinstance(chunk, int | np.integer) or chunk < 1:
         raise ParameterError(f"chunk = {chunk!r} must be a whole number >= 1")
-    if meanwhile is not None and not callable(meanwhile):
-        raise ParameterError(f"meanwhile = {_short(meanwhile)} must be a callable or None")
     opt = _Options(backend, effects, rtol, ATOL if atol is None else np.asarray(atol, float),
                    metrics, parallel, keep_series)
     acc = _Collector(len(designs), opt)
@@ -236,23 +221,10 @@ def simulate_batch(designs: Sequence[ValveDesign], scenario: Scenario | None = N
             for i, prep in acc.prepare(scenario, designs, idx).items():
                 _run_reference(acc, i, prep)
     elif len(chunks) == 1:  # nothing to overlap: no background thread (an optimiser's
-        # one-point rounds would pay ~1.5 ms of thread start and hand-over each); the
-        # caller's ``meanwhile`` on the helper thread while the kernel integrates here
+        # one-point rounds would pay a thread start and two hand-overs each)
         with _short_switch_interval():
-            job = _fast_launch(acc, acc.prepare(scenario, designs, chunks[0]), None,
-                               alongside=None if _on_helper() else meanwhile)
-            side = None if job is None else job.side
-            try:
-                _fast_collect(acc, job)
-            except BaseException:
-                if side is not None:
-                    side.exception()  # waits (the exception in flight is the one told)
-                raise
-            if side is not None:
-                side.result()  # waits; its own exception, if it raised
-        if meanwhile is not None and (job is None or job.side is None):  # not run yet
-            meanwhile(tuple(acc.initial))
-        return acc.result()
+            _fast_collect(acc, _fast_launch(acc, acc.prepare(scenario, designs, chunks[0]),
+                                            None))
     else:
         # the integrating thread works through each chunk's designs alone while this
         # one collects the chunk before; when this one would wait, it integrates some
@@ -264,8 +236,6 @@ def simulate_batch(designs: Sequence[ValveDesign], scenario: Scenario | None = N
                 _fast_collect(acc, pending)
                 pending = job
             _fast_collect(acc, pending)
-    if meanwhile is not None:
-        meanwhile(tuple(acc.initial))
     return acc.result()
 
 
@@ -359,13 +329,11 @@ def _short_switch_interval() -> Iterator[None]:
 @dataclass
 class _Job:
     """A chunk whose first integration runs in the background (``future``: its
-    :class:`~flowdivider.simulation.fast.FastBatch`); ``side``: the caller's
-    ``meanwhile`` running alongside, if any."""
+    :class:`~flowdivider.simulation.fast.FastBatch`)."""
 
     idx: list[int]
     preps: list[Prepared]
     future: Future
-    side: Future | None = None
     shared: _Shared | None = None
 
 
@@ -393,49 +361,7 @@ class _Shared:
                 raise
 
 
-#: the process's helper thread for ``meanwhile`` (with the pid that started it: a
-#: forked child inherits the executor but not its thread, and would wait for ever)
-_helper: tuple[int, ThreadPoolExecutor] | None = None
-_helper_lock = threading.Lock()
-
-
-def _forget_helper() -> None:
-    """In a forked child: no helper thread (it was not copied) and a fresh lock (the
-    parent's may have been held by another of its threads at the fork)."""
-    global _helper, _helper_lock
-    _helper, _helper_lock = None, threading.Lock()
-
-
-if hasattr(os, "register_at_fork"):
-    os.register_at_fork(after_in_child=_forget_helper)
-
-
-def _on_helper() -> bool:
-    """True on the helper thread itself (a batch run by a ``meanwhile``: its own
-    ``meanwhile`` runs inline, never queued behind the work that waits for it)."""
-    return threading.current_thread().name.startswith(_HELPER_NAME)
-
-
-_HELPER_NAME = "flowdivider-meanwhile"
-
-
-def _helper_thread() -> ThreadPoolExecutor:
-    """The one thread that runs the callers' ``meanwhile`` work, started on first use
-    (a thread start costs ~1.5 ms here, a hand-over ~0.1 ms).  Calls from several
-    threads share it: their work queues, one piece at a time, so a ``meanwhile`` must
-    not wait for another thread's batch (that batch's ``meanwhile`` would queue behind
-    it)."""
-    global _helper
-    pid = os.getpid()
-    with _helper_lock:
-        if _helper is None or _helper[0] != pid:
-            _helper = (pid, ThreadPoolExecutor(max_workers=1,
-                                               thread_name_prefix=_HELPER_NAME))
-        return _helper[1]
-
-
-def _fast_launch(acc: _Collector, preps: dict[int, Prepared], executor,
-                 alongside: Callable[[list], object] | None = None) -> _Job | None:
+def _fast_launch(acc: _Collector, preps: dict[int, Prepared], executor) -> _Job | None:
     """Initial equilibria of a chunk (compiled Newton, scipy fallback), then its
     integration and outputs submitted to ``executor`` (None: run here and now)."""
     from flowdivider.simulation._outputs import guesses_nb
@@ -484,20 +410,9 @@ def _fast_launch(acc: _Collector, preps: dict[int, Prepared], executor,
             shared.ready.set()  # (also when it failed before offering any task)
 
     if executor is None:  # here and now: on every core (a pool), nothing to share
-        side = None
-        if alongside is not None:
-            try:
-                side = _helper_thread().submit(alongside, tuple(acc.initial))
-            except RuntimeError:  # the interpreter is shutting down: the caller runs it
-                side = None
         done: Future = Future()
-        try:
-            done.set_result(work())
-        except BaseException:
-            if side is not None:
-                side.exception()  # waits: never work left running unobserved
-            raise
-        return _Job([idx[k] for k in run], runs, done, side)
+        done.set_result(work())
+        return _Job([idx[k] for k in run], runs, done)
     return _Job([idx[k] for k in run], runs, executor.submit(work), shared=shared)
 
 

@@ -67,7 +67,6 @@ from __future__ import annotations
 import math
 import threading
 from collections.abc import Sequence
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from enum import IntEnum
 
@@ -105,6 +104,7 @@ from flowdivider.simulation._rosenbrock_steps import (
     ST_UNDERFLOW,
     work_arrays,
 )
+from flowdivider.simulation._threads import drain_with
 
 __all__ = ["ST_MAX_STEPS", "ST_NONFINITE", "ST_OK", "ST_UNDERFLOW", "STATUS_MESSAGES",
            "FastBatch", "FastRun", "Integrator", "Status", "column_groups", "integrate",
@@ -399,23 +399,15 @@ def _run(integ: Integrator, Y0: np.ndarray, P: np.ndarray, segs_list, t_out, rto
     def run(lo: int, hi: int) -> None:  # one set of work buffers per call (thread)
         integ.kernel(lo, hi, *args, *work_arrays(n, integ.n_inputs, integ.n_out))
 
-    if share is not None:  # this thread, the sharer's and (beyond two cores) a pool
+    if share is not None:  # this thread, the sharer's and (beyond two cores) the pool
         tasks = Tasks(run, m, max(workers, 2))
         share(tasks)
-        extra = max(0, workers - 2) if parallel and m > 1 else 0
-        with ThreadPoolExecutor(max_workers=max(1, extra)) as ex:
-            helpers = [ex.submit(tasks.drain) for _ in range(extra)]
-            tasks.drain()
-            tasks.wait()
-            for h in helpers:
-                h.result()
+        drain_with(tasks, max(0, workers - 2) if parallel and m > 1 else 0)
     elif not parallel or workers == 1 or m < 2:
         run(0, m)
-    else:
-        # small chunks handed out dynamically: designs differ in cost
-        with ThreadPoolExecutor(max_workers=workers) as ex:
-            for _ in ex.map(lambda b: run(*b), _bounds(m, workers)):
-                pass
+    else:  # small chunks taken dynamically (designs differ in cost) by this thread
+        # and workers - 1 of the process's pool (_threads: no thread start per call)
+        drain_with(Tasks(run, m, workers), workers - 1)
     return Yout, info, max_steps
 
 

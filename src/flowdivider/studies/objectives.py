@@ -108,11 +108,10 @@ def evaluate_designs(designs, scenario=None, backend: str = "fast",
     designs at their nominal points, all at once
     (:func:`~flowdivider.analysis.stability.modal_verdicts`: the numbers of
     :func:`~flowdivider.analysis.stability.modal_stability`, to the bit, at a third of
-    the cost; for a one-design round while the run integrates).  The one path of every
-    evaluation, single or batched, so a point's value does not depend on how it was
-    evaluated (an optimisation gives the same best design serially, on threads or on
-    Dask).  A design that fails is an evaluation with ``ok`` False, never an
-    exception.
+    the cost).  The one path of every evaluation, single or batched, so a point's
+    value does not depend on how it was evaluated (an optimisation gives the same best
+    design serially, on threads or on Dask).  A design that fails is an evaluation
+    with ``ok`` False, never an exception.
     """
     from flowdivider.analysis.linearization import (
         check_temperature,
@@ -132,30 +131,24 @@ def evaluate_designs(designs, scenario=None, backend: str = "fast",
     designs = list(designs)
     verdict: dict[int, ModalVerdict | str] = {}
 
-    def stabilities(which, initial) -> None:
-        # each design's nominal operating point (the run's own initial equilibrium
-        # when it is that point: the standard test's at the same temperature; else
-        # solved here), then the eigenvalue verdicts of all at once (modal_verdicts:
-        # modal_stability's numbers, to the bit)
-        ops, where = [], []
-        for k in which:
-            d = designs[k]
-            try:
-                op = nominal_point(d, *initial[k], temperature=sc.temperature) if (
-                    initial[k] is not None) else None
-                ops.append(op or operating_point(d, temperature=sc.temperature))
-                where.append(k)
-            except (FlowDividerError, ValueError, ArithmeticError) as exc:
-                verdict[k] = f"{type(exc).__name__}: {exc}"
-        verdict.update(zip(where, modal_verdicts(ops), strict=True))
-
-    # the designs with an initial point already while they run (for a one-design round
-    # on the helper thread while the kernel integrates: simulate_batch's meanwhile),
-    # the other simulated ones (their initial state solved by the fallback) after
-    batch = simulate_batch(designs, sc, backend=backend, meanwhile=lambda initial: (
-        stabilities([k for k, ini in enumerate(initial) if ini is not None], initial)))
-    stabilities([k for k, s in enumerate(batch.summaries) if s is not None and k not in
-                 verdict], [None] * len(designs))
+    batch = simulate_batch(designs, sc, backend=backend)
+    # each simulated design's nominal operating point (the run's own initial
+    # equilibrium when it is that point: the standard test's at the same temperature;
+    # else solved here), then the eigenvalue verdicts of all at once (modal_verdicts:
+    # modal_stability's numbers, to the bit)
+    ops, where = [], []
+    for k, (d, summary, ini) in enumerate(zip(designs, batch.summaries, batch.initial,
+                                              strict=True)):
+        if summary is None:
+            continue
+        try:
+            op = nominal_point(d, *ini, temperature=sc.temperature) if (
+                ini is not None) else None
+            ops.append(op or operating_point(d, temperature=sc.temperature))
+            where.append(k)
+        except (FlowDividerError, ValueError, ArithmeticError) as exc:
+            verdict[k] = f"{type(exc).__name__}: {exc}"
+    verdict.update(zip(where, modal_verdicts(ops), strict=True))
     evs = []
     for k, (summary, msg) in enumerate(zip(batch.summaries, batch.messages, strict=True)):
         if summary is None:
