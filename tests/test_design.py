@@ -180,3 +180,45 @@ def test_malformed_file_refused_naming_the_file(tmp_path, text, match):
         ValveDesign.from_toml(path)
     assert "bad.toml" in str(e.value)
     assert isinstance(e.value, ParameterError)  # the CLI maps both to exit 2
+
+
+def test_with_values_is_dataclasses_replace():
+    """``with_values`` checks only the changed fields and the relations between fields
+    (the others kept their checked values): the same design, or the same refusal, as
+    ``dataclasses.replace`` (which re-checks everything), for random values of random
+    fields inside, at and beyond their bounds; a subclass with its own checks gets them."""
+    import random
+
+    rnd = random.Random(7)
+    base = ValveDesign()
+    names = ValveDesign.names()
+    info = ValveDesign.field_info()
+    for _ in range(400):
+        changes = {}
+        for name in rnd.sample(names, rnd.randint(1, 4)):
+            lo, hi = info[name]["bounds"]
+            lo = max(lo, -1e9)
+            hi = min(hi, 1e9)
+            changes[name] = rnd.choice([lo, hi, lo + (hi - lo) * rnd.random(),
+                                        hi + abs(hi - lo) * 0.5, lo - abs(hi - lo) * 0.5,
+                                        getattr(base, name) * rnd.uniform(0.5, 2.0)])
+        try:
+            want = dataclasses.replace(base, **changes)
+        except ParameterError as exc:
+            with pytest.raises(ParameterError) as got:
+                base.with_values(**changes)
+            assert str(got.value) == str(exc)
+            continue
+        got = base.with_values(**changes)
+        assert got == want and got.__dict__ == want.__dict__ and hash(got) == hash(want)
+        assert all(type(v) is float for v in got.__dict__.values())
+
+    @dataclasses.dataclass(frozen=True)
+    class Strict(ValveDesign):
+        def __post_init__(self) -> None:
+            super().__post_init__()
+            if self.r != ValveDesign().r:
+                raise ParameterError("this shop makes one spool radius only")
+
+    with pytest.raises(ParameterError, match="this shop"):
+        Strict().with_values(r=0.0132)

@@ -202,12 +202,17 @@ class ValveDesign:
                          group="tolerance")
 
     def __post_init__(self) -> None:
-        # runs on construction and on dataclasses.replace: every field must be a real
-        # number (a string, bool or None is refused, not converted) and is stored as float.
-        # A finite float inside its bounds passes as it is (an optimiser builds thousands
-        # of designs: the full checks cost 0.25 ms a design); anything else goes through
-        # the full checks, which convert it or name the field and its range.
-        for name, lo, hi, low_open, high_open, unit in _field_checks(type(self)):
+        # runs on construction and on dataclasses.replace
+        self._check_fields(_field_checks(type(self)))
+        self._check_relations()
+
+    def _check_fields(self, checks) -> None:
+        # every field must be a real number (a string, bool or None is refused, not
+        # converted) and is stored as float.  A finite float inside its bounds passes as
+        # it is (an optimiser builds thousands of designs: the full checks cost 0.25 ms a
+        # design); anything else goes through the full checks, which convert it or name
+        # the field and its range.
+        for name, lo, hi, low_open, high_open, unit in checks:
             v = getattr(self, name)
             if type(v) is float and math.isfinite(v) and (lo < v if low_open else lo <= v) \
                     and (v < hi if high_open else v <= hi):
@@ -215,6 +220,8 @@ class ValveDesign:
             v = real(name, v)
             object.__setattr__(self, name, v)
             in_range(name, v, lo, hi, low_open=low_open, high_open=high_open, unit=unit)
+
+    def _check_relations(self) -> None:
         # the nominal operating point: plausible ranges as for a scenario's inputs
         # (flowdivider.scenarios.scenario.PLAUSIBLE), with a hint at a unit typed as SI
         plausible("Qs_nom", self.Qs_nom, 1e-6, 0.1, "m^3/s", FLOW_HINTS)
@@ -274,7 +281,18 @@ class ValveDesign:
                 raise ParameterError(f"unknown design parameter {k!r}{_did_you_mean(k, names)}; "
                                      f"known: {', '.join(sorted(names))}")
         clean = {k: _number(k, v) for k, v in values.items()}
-        return dataclasses.replace(self, **clean)
+        cls = type(self)
+        if cls.__post_init__ is not ValveDesign.__post_init__:  # a subclass's own checks
+            return dataclasses.replace(self, **clean)
+        # what dataclasses.replace gives, without re-checking the fields that keep their
+        # (checked) values: the changed ones and every relation between fields are
+        # checked (an optimiser builds a design per candidate: 21 us -> ~7 us)
+        new = object.__new__(cls)
+        new.__dict__.update(self.__dict__)
+        new.__dict__.update(clean)
+        new._check_fields([c for c in _field_checks(cls) if c[0] in clean])  # in field
+        new._check_relations()  # order, as replace: the same first refusal
+        return new
 
     def with_overrides(self, assignments: list[str] | None) -> ValveDesign:
         """Apply ``NAME=VALUE`` strings (the command line's ``--set``); VALUE is SI or

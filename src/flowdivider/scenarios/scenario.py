@@ -335,6 +335,11 @@ class Scenario:
         the plumbing is relative to the design, so each candidate runs on its own; and
         the cylinders' hoses on ``V_L`` (the model's one load-line volume).
         """
+        return self._hardware_loads(design)[0]
+
+    def _hardware_loads(self, design: ValveDesign) -> tuple[ValveDesign, tuple[Load, Load]]:
+        """:meth:`hardware` and the :meth:`loads` connected to it (made once when the
+        hardware is the design as it was: the loads are a function of the design)."""
         d = design.with_values(**dict(self.design_changes)) if self.design_changes else design
         rel: dict[str, float] = {}
         if self.volume_factor != 1.0:
@@ -342,10 +347,14 @@ class Scenario:
             rel.update(V_s=d.V_s * f, V_a=d.V_a * f, V_L=d.V_L * f)
         if self.pilot_fraction is not None:
             rel["R_pilot"] = self.pilot_fraction * size_design(d).R_g
-        extra = line_volume(self.loads(d))  # a cylinder's hose (0 for other loads)
+        loads = self.loads(d)
+        extra = line_volume(loads)  # a cylinder's hose (0 for other loads)
         if extra > 0.0:
             rel["V_L"] = rel.get("V_L", d.V_L) + extra
-        return d.with_values(**rel) if rel else d
+        if not rel:
+            return d, loads
+        d = d.with_values(**rel)
+        return d, self.loads(d)
 
     def loads(self, design: ValveDesign) -> tuple[Load, Load]:
         """The two load components (branch 1, branch 2) connected to ``design``."""
@@ -387,8 +396,7 @@ class Scenario:
         Composes the hardware, the source, the rotation, the two loads and the divider
         (see the module docstring) into the model's parameters and input signals.
         """
-        d = self.hardware(design or ValveDesign())
-        loads = self.loads(d)
+        d, loads = self._hardware_loads(design or ValveDesign())
         s = size_design(d)
         qs = d.Qs_nom if self.Qs is None else self.Qs
         A_o = None
