@@ -361,3 +361,33 @@ def test_initial_points_are_the_runs_own_on_every_path():
             assert np.all(np.abs(y0 - ref) <= 1e-6 * m.STATE_SCALE + 1e-7 * np.abs(ref))
             assert not any(a.flags.writeable for a in ini), name  # read-only
     assert list(simulate_batch([base], sc, "scipy").initial) == [None]
+
+
+def test_kept_inputs_change_no_number(monkeypatch):
+    """The kept segments and input series (one for a whole batch of designs on the same
+    inputs) give every summary of a batch (the standard test, the rig, a ratio step, two
+    cylinders in step) to the bit as building them afresh for every run does; an input
+    series handed out is a copy unless shared, and the store is bounded."""
+    from flowdivider.scenarios import signals as S
+    from flowdivider.scenarios.named import get_scenario
+    from flowdivider.simulation import _outputs as O
+
+    base = fd.ValveDesign.paper_optimum()
+    designs = [base.with_values(r=base.r * (1 + 0.02 * k), PoPt=0.3 + 0.05 * k)
+               for k in range(6)]
+    other_inputs = [base.with_values(Qs_nom=base.Qs_nom * 1.1), base.with_values(Cd=0.65)]
+    cases = [(standard_test(), designs[:3] + other_inputs + designs[3:]), (rig_test(), designs[:2]),
+             (get_scenario("ratio-step"), designs[:2]), (get_scenario("sync"), designs[:2])]
+    kept = [simulate_batch(ds, sc).summaries for sc, ds in cases]
+    prep = standard_test().prepare(base)
+    U = O.inputs_at(prep.segs, prep.signals, prep.t_out)
+    U[0, 0] = -1.0  # a copy: the kept series is untouched
+    shared = O.inputs_at(prep.segs, prep.signals, prep.t_out, shared=True)
+    assert shared[0, 0] != -1.0 and not shared.flags.writeable
+    assert len(O._inputs_kept) <= O.INPUTS_CACHE
+
+    monkeypatch.setattr(S, "_segments_cached", lambda sig, t1, t0: S._segments(sig, t1, t0))
+    monkeypatch.setattr(O, "INPUTS_CACHE", 0)
+    fresh = [simulate_batch(ds, sc).summaries for sc, ds in cases]
+    assert kept == fresh
+    assert O.inputs_at(prep.segs, prep.signals, prep.t_out).tobytes() == shared.tobytes()

@@ -145,3 +145,41 @@ def test_stepper_last_step_takes_what_is_left_and_turns_either_way():
 def test_stepper_validates_its_arguments(args, named):
     with pytest.raises(ParameterError, match=named):
         stepper(*args)
+
+
+def test_segments_of_equal_signals_are_kept_and_read_only():
+    """The same (equal) signals over the same span give the very same segments, their
+    tables read-only, and the tables of freshly built ones to the bit; a zero of either
+    sign is +0.0 in the tables (the one pair of equal floats with two bit patterns, so
+    equal signals always mean equal bits)."""
+    from flowdivider.scenarios.signals import _segments
+
+    sig = [Constant(1e-4), Constant(0.5), Step(0.4, 2e-6, 1.5e-6), Ramp(0.1, 0.3, 0.0, 1.0),
+           Table((0.0, 0.6, 0.9), (1.0, 3.0, 2.0))]
+    a = segments(sig, 1.2)
+    b = segments([Constant(1e-4), Constant(0.5), Step(0.4, 2e-6, 1.5e-6),
+                  Ramp(0.1, 0.3, 0.0, 1.0), Table((0.0, 0.6, 0.9), (1.0, 3.0, 2.0))], 1.2)
+    assert len(a) == len(b) == 2 and all(x is y for x, y in zip(a, b, strict=True))
+    fresh = _segments(sig, 1.2, 0.0)
+    for seg, new in zip(a, fresh, strict=True):
+        assert not (seg.T.flags.writeable or seg.U.flags.writeable)
+        assert seg.T.tobytes() == new.T.tobytes() and seg.U.tobytes() == new.U.tobytes()
+    with pytest.raises(ValueError):
+        a[0].U[0, 0] = 1.0
+    assert segments(sig, 1.3)[0] is not a[0]  # another span: other segments
+    neg, pos = segments([Constant(-0.0)], 1.0), segments([Constant(0.0)], 1.0)
+    assert neg[0].U.tobytes() == pos[0].U.tobytes() == np.zeros((2, 1)).tobytes()
+
+
+def test_a_users_own_signal_class_is_never_kept():
+    """A signal class the library does not know may change between runs: its segments
+    are built anew every time (they follow the change)."""
+
+    class Adjustable(Constant):
+        pass
+
+    knob = Adjustable(1.0)
+    first = segments([knob], 1.0)
+    object.__setattr__(knob, "value", 2.0)
+    again = segments([knob], 1.0)
+    assert first[0].U[0, 0] == 1.0 and again[0].U[0, 0] == 2.0

@@ -9,6 +9,7 @@ and evaluated by linear interpolation on a small table (one code path for both b
 
 from __future__ import annotations
 
+import functools
 from abc import ABC, abstractmethod
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -189,7 +190,43 @@ def segments(signals: Sequence[Signal], t_end: float, t_start: float = 0.0) -> l
     Each segment's table ``T`` holds its ends and every knot of any signal strictly
     inside; ``U[:, j]`` is signal ``j`` there, so linear interpolation in the table
     (:func:`interp_inputs`) reproduces every piecewise-linear signal exactly.
+
+    The signals are frozen values, so the segments of the same signals over the same
+    span are kept (:data:`SEGMENTS_CACHE` of them) and handed out again, their tables
+    read-only: an optimiser's candidates and a batch's designs mostly run on the very
+    same inputs (the standard test's loads depend on the flows, not on the spool), and
+    building them again, and the input series along the output grid
+    (:func:`flowdivider.simulation._outputs.inputs_at`), was a tenth of a design's
+    Python.  Equal signals give equal tables to the bit (the tables hold ``+0.0`` for a
+    zero of either sign, the one pair of equal floats with two bit patterns).
     """
+    signals = tuple(signals)
+    if all(type(s) in _FROZEN for s in signals):
+        try:
+            return list(_segments_cached(signals, float(t_end), float(t_start)))
+        except TypeError:  # a field that is not hashable (a 0-d array for a number)
+            pass
+    return _segments(signals, t_end, t_start)  # (or a user's own signal class: it may
+    # change)
+
+
+#: how many signal sets' segments :func:`segments` keeps
+SEGMENTS_CACHE = 256
+#: the signal classes whose instances are frozen values (a cache key)
+_FROZEN = frozenset({Constant, Step, Ramp, Table})
+
+
+@functools.lru_cache(maxsize=SEGMENTS_CACHE)
+def _segments_cached(signals: tuple, t_end: float, t_start: float) -> tuple[Segment, ...]:
+    out = _segments(signals, t_end, t_start)
+    for seg in out:
+        seg.T.flags.writeable = False
+        seg.U.flags.writeable = False
+    return tuple(out)
+
+
+def _segments(signals: Sequence[Signal], t_end: float, t_start: float) -> list[Segment]:
+    """:func:`segments` itself."""
     varying = [s for s in signals if type(s) is not Constant]  # no knots, no jumps
     jumps = sorted({float(j) for s in varying for j in s.jumps() if t_start < j < t_end})
     edges = [t_start, *jumps, t_end]
@@ -197,12 +234,13 @@ def segments(signals: Sequence[Signal], t_end: float, t_start: float = 0.0) -> l
     out = []
     for a, b in zip(edges[:-1], edges[1:], strict=True):
         inner = sorted(k for k in knots if a < k < b)
-        T = np.array([a, *inner, b])
+        T = np.array([a, *inner, b]) + 0.0  # (+ 0.0: a zero of either sign is +0.0)
         # one row per table time, built as lists and converted once
         rows = [[s.right(a) for s in signals],
                 *([s.right(tk) for s in signals] for tk in inner),
                 [s.left(b) for s in signals]]
-        out.append(Segment(a, b, T, np.array(rows, dtype=float).reshape(T.size, len(signals))))
+        out.append(Segment(a, b, T, np.array(rows, dtype=float).reshape(T.size, len(signals))
+                           + 0.0))
     return out
 
 

@@ -7,6 +7,8 @@ from :func:`flowdivider.steady._ideal_guess_core` (the ideal model, Eqs. 1-6).
 
 from __future__ import annotations
 
+import threading
+
 import numpy as np
 from numba import njit
 
@@ -20,10 +22,40 @@ __all__ = ["guesses_nb", "inputs_at", "load_flows_nb", "outputs_series_nb"]
 _NS, _NO = m.N_STATES, m.N_OUTPUTS
 
 
-def inputs_at(segs, signals, t: np.ndarray) -> np.ndarray:
+def inputs_at(segs, signals, t: np.ndarray, shared: bool = False) -> np.ndarray:
     """Inputs at the (increasing) times ``t`` [s] from the segment tables (right values
     at jumps), by linear interpolation inside each segment (compiled).  ``signals`` is
-    not used (the tables hold the inputs); it stays for the callers."""
+    not used (the tables hold the inputs); it stays for the callers.
+
+    The series of read-only tables (:func:`~flowdivider.scenarios.signals.segments`
+    hands out the same ones for the same signals) on a read-only grid (a scenario's) is
+    kept (:data:`INPUTS_CACHE` of them): ``shared=True`` may return that read-only
+    array itself, else a copy is returned.
+    """
+    if INPUTS_CACHE < 1 or not (isinstance(t, np.ndarray) and not t.flags.writeable and all(
+            not (s.T.flags.writeable or s.U.flags.writeable) for s in segs)):
+        return _inputs_at(segs, t)
+    key = (id(t), *map(id, segs))
+    hit = _inputs_kept.get(key)  # the entry holds t and the segments: ids not reused
+    if hit is None or hit[0] is not t or any(a is not b for a, b in zip(hit[1], segs,
+                                                                         strict=True)):
+        U = _inputs_at(segs, t)
+        U.flags.writeable = False
+        with _inputs_lock:
+            while _inputs_kept and len(_inputs_kept) >= INPUTS_CACHE:
+                _inputs_kept.pop(next(iter(_inputs_kept)))  # the oldest
+            _inputs_kept[key] = hit = (t, tuple(segs), U)
+    return hit[2] if shared else hit[2].copy()
+
+
+#: how many input series :func:`inputs_at` keeps
+INPUTS_CACHE = 64
+_inputs_kept: dict[tuple, tuple] = {}
+_inputs_lock = threading.Lock()
+
+
+def _inputs_at(segs, t: np.ndarray) -> np.ndarray:
+    """:func:`inputs_at` itself."""
     T = np.concatenate([s.T for s in segs]).astype(float)
     U = np.ascontiguousarray(np.concatenate([s.U for s in segs]), dtype=float)
     start = np.cumsum([0] + [s.T.size for s in segs])

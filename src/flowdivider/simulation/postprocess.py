@@ -70,7 +70,7 @@ def load_flows_rows(preps: Sequence[Prepared], Ys: Sequence[np.ndarray]
     n = Ys[0].shape[0]
     UU = np.empty((len(preps), n, m.N_INPUTS))
     for j, prep in enumerate(preps):
-        UU[j] = inputs_at(prep.segs, prep.signals, prep.t_out)
+        UU[j] = inputs_at(prep.segs, prep.signals, prep.t_out, shared=True)
     Y = stack_rows(Ys)
     if not Y.flags.c_contiguous:
         Y = np.ascontiguousarray(Y)
