@@ -384,7 +384,21 @@ def test_kept_inputs_change_no_number(monkeypatch):
     U[0, 0] = -1.0  # a copy: the kept series is untouched
     shared = O.inputs_at(prep.segs, prep.signals, prep.t_out, shared=True)
     assert shared[0, 0] != -1.0 and not shared.flags.writeable
-    assert len(O._inputs_kept) <= O.INPUTS_CACHE
+    with pytest.raises(ValueError):  # and it cannot be made writable again
+        shared.flags.writeable = True
+
+    # bounded: with room for two, a third grid evicts the oldest, which is then
+    # computed again, to the same bits
+    monkeypatch.setattr(O, "_inputs_kept", {})
+    monkeypatch.setattr(O, "INPUTS_CACHE", 2)
+    grids = [np.linspace(0.0, prep.t_out[-1], n) for n in (50, 60, 70)]
+    for g in grids:
+        g.flags.writeable = False
+    first = [O.inputs_at(prep.segs, prep.signals, g, shared=True) for g in grids]
+    assert len(O._inputs_kept) == 2
+    assert all(k[0] != id(grids[0]) for k in O._inputs_kept)  # the oldest went
+    again = O.inputs_at(prep.segs, prep.signals, grids[0], shared=True)
+    assert again.tobytes() == first[0].tobytes() and len(O._inputs_kept) == 2
 
     monkeypatch.setattr(S, "_segments_cached", lambda sig, t1, t0: S._segments(sig, t1, t0))
     monkeypatch.setattr(O, "INPUTS_CACHE", 0)

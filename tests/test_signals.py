@@ -166,6 +166,8 @@ def test_segments_of_equal_signals_are_kept_and_read_only():
         assert seg.T.tobytes() == new.T.tobytes() and seg.U.tobytes() == new.U.tobytes()
     with pytest.raises(ValueError):
         a[0].U[0, 0] = 1.0
+    with pytest.raises(ValueError):  # nor can a caller make a kept table writable again
+        a[0].U.flags.writeable = True
     assert segments(sig, 1.3)[0] is not a[0]  # another span: other segments
     neg, pos = segments([Constant(-0.0)], 1.0), segments([Constant(0.0)], 1.0)
     assert neg[0].U.tobytes() == pos[0].U.tobytes() == np.zeros((2, 1)).tobytes()

@@ -61,6 +61,7 @@ def test_the_caller_never_waits_for_a_helper_queued_behind_other_work(monkeypatc
                                              done.set()))
         t.start()
         assert done.wait(10), "drain_with waited for the busy pool"
+        t.join(10)
         assert sorted(seen) == list(range(40))
     finally:
         release.set()

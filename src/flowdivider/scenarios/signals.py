@@ -201,7 +201,8 @@ def segments(signals: Sequence[Signal], t_end: float, t_start: float = 0.0) -> l
     zero of either sign, the one pair of equal floats with two bit patterns).
     """
     signals = tuple(signals)
-    if all(type(s) in _FROZEN for s in signals):
+    if isinstance(t_end, float | int) and isinstance(t_start, float | int) and all(
+            type(s) in _FROZEN for s in signals):
         try:
             return list(_segments_cached(signals, float(t_end), float(t_start)))
         except TypeError:  # a field that is not hashable (a 0-d array for a number)
@@ -218,11 +219,15 @@ _FROZEN = frozenset({Constant, Step, Ramp, Table})
 
 @functools.lru_cache(maxsize=SEGMENTS_CACHE)
 def _segments_cached(signals: tuple, t_end: float, t_start: float) -> tuple[Segment, ...]:
-    out = _segments(signals, t_end, t_start)
-    for seg in out:
-        seg.T.flags.writeable = False
-        seg.U.flags.writeable = False
-    return tuple(out)
+    return tuple(Segment(seg.t0, seg.t1, _frozen(seg.T), _frozen(seg.U))
+                 for seg in _segments(signals, t_end, t_start))
+
+
+def _frozen(a: np.ndarray) -> np.ndarray:
+    """A read-only view of ``a`` made read-only: a view of a read-only array cannot be
+    made writable again (numpy refuses), so a kept table stays what it was."""
+    a.flags.writeable = False
+    return a.view()
 
 
 def _segments(signals: Sequence[Signal], t_end: float, t_start: float) -> list[Segment]:

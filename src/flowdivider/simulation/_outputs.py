@@ -7,6 +7,7 @@ from :func:`flowdivider.steady._ideal_guess_core` (the ideal model, Eqs. 1-6).
 
 from __future__ import annotations
 
+import os
 import threading
 
 import numpy as np
@@ -40,18 +41,30 @@ def inputs_at(segs, signals, t: np.ndarray, shared: bool = False) -> np.ndarray:
     if hit is None or hit[0] is not t or any(a is not b for a, b in zip(hit[1], segs,
                                                                          strict=True)):
         U = _inputs_at(segs, t)
-        U.flags.writeable = False
+        U.flags.writeable = False  # kept read-only; handed out as views, which cannot
+        # be made writable again (numpy refuses for a view of a read-only array)
         with _inputs_lock:
             while _inputs_kept and len(_inputs_kept) >= INPUTS_CACHE:
                 _inputs_kept.pop(next(iter(_inputs_kept)))  # the oldest
             _inputs_kept[key] = hit = (t, tuple(segs), U)
-    return hit[2] if shared else hit[2].copy()
+    return hit[2].view() if shared else hit[2].copy()
 
 
 #: how many input series :func:`inputs_at` keeps
 INPUTS_CACHE = 64
 _inputs_kept: dict[tuple, tuple] = {}
 _inputs_lock = threading.Lock()
+
+
+def _forget_inputs() -> None:
+    """In a forked child: a fresh lock (the parent's may have been held by another of
+    its threads at the fork)."""
+    global _inputs_lock
+    _inputs_lock = threading.Lock()
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_forget_inputs)
 
 
 def _inputs_at(segs, t: np.ndarray) -> np.ndarray:

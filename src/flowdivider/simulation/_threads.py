@@ -21,8 +21,8 @@ from concurrent.futures import ThreadPoolExecutor
 __all__ = ["drain_with", "worker_pool"]
 
 #: the most threads the pool grows to (it grows only while that many are busy at
-#: once: several callers' batches, each with its helpers)
-MAX_POOL_THREADS = 32
+#: once: several callers' batches, each with its helpers), at least two per core
+MAX_POOL_THREADS = max(32, 2 * (os.cpu_count() or 1))
 
 _pool: tuple[int, ThreadPoolExecutor] | None = None
 _lock = threading.Lock()
@@ -59,7 +59,12 @@ def drain_with(tasks, extra: int) -> None:
     cannot stall behind unrelated work; one that runs is waited for, and its exception
     (it abandoned the tasks) is raised in preference to the abandonment's.
     """
-    helpers = [worker_pool().submit(tasks.drain) for _ in range(extra)]
+    helpers = []
+    try:
+        for _ in range(extra):
+            helpers.append(worker_pool().submit(tasks.drain))
+    except RuntimeError:  # the interpreter is shutting down: this thread alone
+        pass
     lost: RuntimeError | None = None
     try:
         tasks.drain()
@@ -67,6 +72,9 @@ def drain_with(tasks, extra: int) -> None:
             tasks.wait()
         except RuntimeError as exc:  # a helper failed: its own exception below
             lost = exc
+    except BaseException:  # interrupted here: the helpers take no further task
+        tasks.abandon()
+        raise
     finally:
         for h in helpers:
             h.cancel()  # not started yet: it never will be

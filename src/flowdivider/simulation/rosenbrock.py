@@ -472,8 +472,9 @@ def integrate_batch(integ: Integrator, Y0, P, segs_per_design, t_out, *, rtol: f
     ``segs_per_design`` is one list of segments per design, or a single list shared by
     all.  ``jscale`` (n,) sets the Jacobian perturbation: ``sqrt(eps) max(|y_j|,
     jscale_j)`` (default ``jscale = 1e-5``, as in rodas.f); ``h_max`` caps the step
-    size [s].  ``parallel`` runs chunks of designs on a pool of
-    ``n_workers`` threads (default: the usable cores; the kernel releases the GIL); the
+    size [s].  ``parallel`` runs chunks of designs on ``n_workers`` threads (default:
+    the usable cores; the kernel releases the GIL): this one and ``n_workers - 1`` of
+    the process's pool (:mod:`~flowdivider.simulation._threads`); the
     results do not depend on it.  ``check=False`` skips the checks of the segments, the
     output times, the initial states and the parameters, for a caller that built them
     itself (``simulate`` from a prepared scenario): the kernel checks no bounds, so
