@@ -350,3 +350,26 @@ def test_the_default_standard_test_is_built_once_and_is_the_standard_test():
     assert "60" in hot.description
     with pytest.raises(FrozenInstanceError):
         sc.t_end = 3.0  # type: ignore[misc]
+
+
+def test_orifice_load_signals_are_kept_by_their_numbers():
+    """Equal numbers give the same (frozen) signals, so that the segments of an
+    optimiser's candidates are one kept table; any number that differs gives its own,
+    with the area of Eq. 2 inverted (Q = Cd A sqrt(2 dp / rho)); a number given as a 0-d
+    array is still served (not kept)."""
+    from flowdivider.scenarios.loads import LoadContext, OrificeLoad
+
+    d = ValveDesign()
+    ld = OrificeLoad(P_L=10e6, P_L_after=15e6, step_time=0.4)
+    a = ld.signals(LoadContext(design=d, q_branch=5e-5))
+    b = OrificeLoad(P_L=10e6, P_L_after=15e6, step_time=0.4).signals(
+        LoadContext(design=d.with_values(r=0.012), q_branch=5e-5))
+    assert a is b
+    c = ld.signals(LoadContext(design=d.with_values(Cd=0.65), q_branch=5e-5))
+    assert c is not a
+    area = 5e-5 / (0.65 * math.sqrt(2 * 10e6 / d.rho))
+    assert c.A_L.before == pytest.approx(area, rel=1e-12)
+    assert c.A_L.after == pytest.approx(area * math.sqrt(10e6 / 15e6), rel=1e-12)
+    z = OrificeLoad(P_L=10e6, P_L_after=15e6, step_time=np.array(0.4)).signals(
+        LoadContext(design=d, q_branch=5e-5))
+    assert z == a and z is not a

@@ -33,6 +33,7 @@ so a load is fixed by the signals it feeds into it:
 
 from __future__ import annotations
 
+import functools
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field, fields
@@ -213,11 +214,27 @@ class OrificeLoad(Load):
 
     def signals(self, ctx: LoadContext) -> LoadSignals:
         d = ctx.design
-        a = load_orifice_area(ctx.q_branch, self.P_L, d.Cd, d.rho if ctx.rho is None else ctx.rho)
-        a_l: Signal = Constant(a)
-        if self.P_L_after is not None:
-            a_l = Step(self.step_time, a, a * math.sqrt(self.P_L / self.P_L_after))
-        return LoadSignals(A_L=a_l, Pc_cmd=Constant(0.0))
+        args = (self.P_L, self.P_L_after, self.step_time, ctx.q_branch, d.Cd,
+                d.rho if ctx.rho is None else ctx.rho)
+        try:
+            return _orifice_signals_kept(*args)
+        except TypeError:  # a number given as a 0-d array (not hashable): made anew
+            return _orifice_signals(*args)
+
+
+def _orifice_signals(P_L: float, P_L_after: float | None, step_time: float, q: float,
+                     Cd: float, rho: float) -> LoadSignals:
+    """:meth:`OrificeLoad.signals` of its numbers (frozen values: kept, as an
+    optimiser's candidates mostly share them; the same objects then key the kept
+    segments, :func:`~flowdivider.scenarios.signals.segments`)."""
+    a = load_orifice_area(q, P_L, Cd, rho)
+    a_l: Signal = Constant(a)
+    if P_L_after is not None:
+        a_l = Step(step_time, a, a * math.sqrt(P_L / P_L_after))
+    return LoadSignals(A_L=a_l, Pc_cmd=Constant(0.0))
+
+
+_orifice_signals_kept = functools.lru_cache(maxsize=256)(_orifice_signals)
 
 
 @dataclass(frozen=True)
