@@ -224,8 +224,8 @@ def _segments_cached(signals: tuple, t_end: float, t_start: float) -> tuple[Segm
 
 
 def _frozen(a: np.ndarray) -> np.ndarray:
-    """A read-only view of ``a`` made read-only: a view of a read-only array cannot be
-    made writable again (numpy refuses), so a kept table stays what it was."""
+    """``a`` made read-only and handed out as a view: numpy refuses to make a view of a
+    read-only array writable again, so a kept table stays what it was."""
     a.flags.writeable = False
     return a.view()
 
