@@ -41,10 +41,14 @@ def run(backend: str, budget: int, workers: int | None, keep: Path | None = None
 
 
 def reference_per_evaluation(log: Path, n: int) -> float:
-    """Median wall time [s] of one serial evaluation on the reference backend, over
-    ``n`` designs spread over the fast run's evaluation log (the designs the optimisers
+    """Mean wall time [s] of one serial evaluation on the reference backend, over ``n``
+    designs spread over the fast run's evaluation log (the designs the optimisers
     actually visited, the failed ones included); each design's time the faster of two
-    evaluations (timeit's rule, as for the fast runs: this machine has slow phases)."""
+    evaluations (timeit's rule, as for the fast runs: this machine has slow phases).
+    The mean, not the median: the total of the evaluations is their number times their
+    mean, and the times are skewed (a design whose record is continued costs twice);
+    the median had estimated 94-98 ms where the whole reference optimisation measured
+    113 ms an evaluation (``--full-reference``)."""
     import json
 
     import numpy as np
@@ -63,7 +67,7 @@ def reference_per_evaluation(log: Path, n: int) -> float:
             obj.evaluate(x)
             best = min(best, time.perf_counter() - t)
         times.append(best)
-    return float(np.median(times))
+    return float(np.mean(times))
 
 
 def overhead(workers: int, batch: int, n: int, repeat: int = 3) -> float:
@@ -125,7 +129,7 @@ def main() -> None:
         else:
             per = reference_per_evaluation(keep, a.sample)
             rwall = per * res.evaluations
-            rows.append(f"| scipy reference, serial (median of {a.sample} of the same "
+            rows.append(f"| scipy reference, serial (mean of {a.sample} of the same "
                         f"designs, each the faster of 2, x {res.evaluations}) | "
                         f"{res.evaluations} | {rwall:.0f} s "
                         f"| {per * 1e3:.1f} ms | |")
