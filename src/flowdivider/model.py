@@ -30,10 +30,11 @@ import math
 from dataclasses import dataclass, fields
 
 import numpy as np
+from numba.core import types as nbtypes
 
 from flowdivider.design import ValveDesign
 from flowdivider.fluid import DEFAULT_OIL, RATED_TEMPERATURE
-from flowdivider.jitable import jitable
+from flowdivider.jitable import compiled_once, jitable
 from flowdivider.physics import (
     annular_leakage_conductance,
     cylinder_friction,
@@ -507,6 +508,14 @@ def model_eval(y, p, u, dy, out):
     out[O_FFRIC] = Ffric
     out[O_FVISC] = Fvisc
     out[O_FSTOP] = Fstop
+
+
+_VEC_IN = nbtypes.Array(nbtypes.float64, 1, "C", readonly=True)
+_VEC_OUT = nbtypes.Array(nbtypes.float64, 1, "C")
+#: :func:`model_eval` as compiled kernels call it: one disk-cached build for the kernels
+#: of every process (:func:`flowdivider.jitable.compiled_once`); from Python, model_eval
+model_eval_once = compiled_once(
+    model_eval, nbtypes.void(_VEC_IN, _VEC_IN, _VEC_IN, _VEC_OUT, _VEC_OUT))
 
 
 def active_states(p: np.ndarray) -> np.ndarray:

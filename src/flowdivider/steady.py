@@ -316,7 +316,7 @@ def equilibrium_residual(zs, p, u, friction_offset, y, dy, out, r):
     r : (N_Z,) output, the scaled residuals [-]
     """
     equilibrium_state(zs, y)
-    m.model_eval(y, p, u, dy, out)
+    m.model_eval_once(y, p, u, dy, out)
     q_scale = max(abs(u[m.U_QS]), Q_SCALE_MIN)
     f_scale = p[m.P_AE] * F_SCALE_PRESSURE
     beta = p[m.P_BETA]

@@ -33,12 +33,14 @@ import threading
 from collections.abc import Callable, Iterable
 from pathlib import Path
 
+import numba
 from numba.core import event as _numba_event
 
 from flowdivider.jitable import jitable
 
-__all__ = ["COMPILE_NOTICE", "combine_keys", "core_sources", "install_compile_notice",
-           "model_sources", "source_key", "stamp", "tag", "tagged", "valve_sources"]
+__all__ = ["COMPILE_NOTICE", "cached_build", "combine_keys", "core_sources",
+           "install_compile_notice", "model_sources", "source_key", "stamp", "tag", "tagged",
+           "valve_sources"]
 
 _PKG = Path(__file__).resolve().parent.parent
 
@@ -106,6 +108,25 @@ def tagged(suffix: str, decorator: Callable) -> Callable:
         fn.__qualname__ = f"{fn.__qualname__}_{suffix}"
         return decorator(fn)
     return wrap
+
+
+def cached_build(fn: Callable, signature):
+    """The disk-cached numba build of the ``jitable`` ``fn`` for the one numba
+    ``signature`` that compiled callers of :func:`flowdivider.jitable.compiled_once`
+    call: a closure over the stamp of every valve source (:func:`valve_sources`: an edit
+    to any of them recompiles it), renamed after ``fn`` (:func:`tagged`), compiled (or
+    loaded) now.  Without the CPython and C wrappers: only kernels call it."""
+    key = source_key(valve_sources())
+    # the one function of any arity: numba types *args as one tuple argument
+    star = signature.return_type(numba.types.Tuple(tuple(signature.args)))
+
+    @tagged(f"{fn.__name__}_{tag('once', fn.__module__, fn.__qualname__, key)}",
+            numba.njit(star, cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True))
+    def once(*args):  # pragma: no cover - compiled
+        stamp(key)
+        return fn(*args)
+
+    return once
 
 
 @jitable

@@ -105,7 +105,7 @@ def _build(key: float):
         """``out[i]`` the outputs at ``Y[i]``, ``U[i]`` (``dy``: work, N_STATES)."""
         stamp(key)
         for i in range(Y.shape[0]):
-            m.model_eval(Y[i], p, U[i], dy, out[i])
+            m.model_eval_once(Y[i], p, U[i], dy, out[i])
 
     @tagged(suffix, njit(cache=True, nogil=True, _nrt=False))
     def load_flows_series(Y, P, UU, OUT):  # pragma: no cover - compiled

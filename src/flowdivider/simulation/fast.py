@@ -39,7 +39,7 @@ from flowdivider.model import (
     N_STATES,
     STATE_SCALE,
     check_params,
-    model_eval,
+    model_eval_once,
     moving_states,
 )
 from flowdivider.model_jacobian import model_jacobian
@@ -109,7 +109,7 @@ VALVE_KEY = source_key(valve_sources())
 def model_rhs(t, y, p, u, out, dy):
     """The valve model in the integrator's form ``rhs(t, y, p, u, out, dy)``
     (autonomous: time enters only through the inputs ``u``)."""
-    model_eval(y, p, u, dy, out)
+    model_eval_once(y, p, u, dy, out)
 
 
 @jitable
@@ -136,6 +136,7 @@ _helper_started = False  # at most one helper per process
 _cold_cache = False  # the cache is known to be cold (a compile here, or the probe)
 _integration_expected = False  # a fast simulation has started in this process
 _probed = False  # expect_integration has looked into the cache
+_warmed = False  # _warm_while_helper_builds has run
 
 
 def precompile_kernel() -> None:
@@ -264,9 +265,27 @@ def expect_integration() -> None:
                 and _kernel_in_cache() is False:
             install_compile_notice().announce()
             _on_cold_cache()
+            _warm_while_helper_builds()
             return
     if _cold_cache:
         start_parallel_build()
+
+
+def _warm_while_helper_builds() -> None:
+    """Once a helper builds the integrator, build here first what needs nothing of it
+    (:func:`_warm_postprocessing`), at most once per process: the helper compiles and
+    caches the model's equations (:data:`flowdivider.model.model_eval_once`) within its
+    first 2-3 s, so the static solve, compiled next here, loads them from the cache
+    instead of compiling them a second time (``docs/model.md`` Sec. 11)."""
+    global _warmed
+    with _build_lock:
+        if _helper is None or _warmed:
+            return
+        _warmed = True
+        try:
+            _warm_postprocessing()
+        except Exception:  # noqa: BLE001 - a head start only; the run compiles it anyway
+            pass
 
 
 def _warm_postprocessing() -> None:
@@ -303,10 +322,7 @@ def await_parallel_build() -> None:
         h = _helper
         if h is None:
             return
-        try:
-            _warm_postprocessing()
-        except Exception:  # noqa: BLE001 - a head start only; the run compiles it anyway
-            pass
+        _warm_while_helper_builds()
         try:
             h.wait(timeout=PRECOMPILE_WAIT)
         except subprocess.TimeoutExpired:
@@ -431,7 +447,7 @@ def _build_rhs_kernel(key: float):
     def rhs_kernel(y, p, u, h):  # pragma: no cover - compiled
         dy = np.empty(N_STATES)
         out = np.empty(N_OUTPUTS)
-        model_eval(y, p, u, dy, out)
+        model_eval_once(y, p, u, dy, out)
         stamp(key)
         nj = h.size
         A = np.empty((N_STATES, nj))
@@ -441,9 +457,9 @@ def _build_rhs_kernel(key: float):
         for j in range(nj):  # the arithmetic of analysis.linearization.numerical_jacobian
             yj = y[j]
             yp[j] = yj + h[j]
-            model_eval(yp, p, u, dp, out)
+            model_eval_once(yp, p, u, dp, out)
             yp[j] = yj - h[j]
-            model_eval(yp, p, u, dm, out)
+            model_eval_once(yp, p, u, dm, out)
             yp[j] = yj
             for i in range(N_STATES):
                 A[i, j] = (dp[i] - dm[i]) / (2 * h[j])
