@@ -15,7 +15,7 @@ different processes can get the same symbol, and a process that loads both links
 kernel to the other's code.  :func:`tagged` renames each function with a :func:`tag`
 that depends on what the factory specialises it to.
 
-A first run compiles the core (about 10 s on two cores) before it prints anything:
+A first run compiles the core (about 9-10 s on two cores) before it prints anything:
 :func:`install_compile_notice` (installed on import) prints :data:`COMPILE_NOTICE` on
 stderr once per process, when numba starts compiling the first disk-cached flowdivider
 kernel, i.e. only on a cold cache (numba fires its ``numba:compile`` event after a

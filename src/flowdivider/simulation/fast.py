@@ -143,8 +143,10 @@ def precompile_kernel() -> None:
     """Compile (or load) the integrator kernel into numba's disk cache: one tiny run
     through :func:`run_fast`, so that its argument types are those of every run.  What
     the helper process of :func:`start_parallel_build` executes: about half of a first
-    run's compiling, the static solve and the post-processing being the other half
-    (measured: the summary core too in the helper made a first run 2 s longer)."""
+    run's compiling, the model's equations (:data:`flowdivider.model.model_eval_once`,
+    cached within its first 2-3 s for the static solve) included; the static solve and
+    the post-processing are the other half (measured: the summary core too in the helper
+    made a first run 2 s longer)."""
     from flowdivider.design import ValveDesign
     from flowdivider.model import build_params
     from flowdivider.scenarios.signals import Constant, segments
@@ -181,8 +183,9 @@ def _usable_cores() -> int:
 
 def start_parallel_build() -> None:
     """Build the integrator kernel in a second process while this one compiles the rest
-    (the static solve, then the post-processing while it waits), then load it from the
-    cache (:func:`await_parallel_build`).
+    (the post-processing, then the static solve, which loads the model's equations from
+    the helper's build: :func:`_warm_while_helper_builds`), then load it from the cache
+    (:func:`await_parallel_build`).
 
     The integrator is the largest compile (about half of the core) and numba compiles
     one function at a time per process, so on two cores the first run on a fresh
