@@ -96,33 +96,75 @@ class Listener(event.Listener):
     def on_end(self, e):
         pass
 event.register("numba:compile", Listener())
+import numba
 import numpy as np
-from flowdivider.model import N_INPUTS, N_PARAMS, N_STATES
+from flowdivider import model as m
+from flowdivider.design import ValveDesign
+from flowdivider.model import N_INPUTS, N_PARAMS, N_STATES, build_params
+value = None
 if sys.argv[1] == "rhs":
     from flowdivider.simulation.fast import rhs_compiled
     rhs_compiled(np.ones(N_STATES), np.ones(N_PARAMS), np.ones(N_INPUTS))
-else:
+elif sys.argv[1] == "residual":
     from flowdivider.simulation._newton import _residual_kernel
     _residual_kernel(np.zeros(10), np.ones(N_PARAMS), np.ones(N_INPUTS), 0.0, np.zeros(N_STATES))
-print(json.dumps(compiled))
+else:  # the load's time constant zero: a division by zero in the load's pressure law
+    d = ValveDesign()
+    p = build_params(d)
+    p[m.P_TAU] = 0.0
+    y = np.linspace(0.1, 1.0, N_STATES) * m.STATE_SCALE
+    u = np.zeros(N_INPUTS)
+    u[m.U_QS], u[m.U_PHI], u[m.U_PC1] = d.Qs_nom, 0.5, 1e5
+    if sys.argv[1] == "plain_tau0":  # a kernel with numba's default flags makes the build
+        @numba.njit
+        def kernel(y, p, u, dy, out):
+            m.model_eval_once(y, p, u, dy, out)
+        dy = np.empty(N_STATES)
+        kernel(y, p, u, dy, np.empty(m.N_OUTPUTS))
+    else:
+        from flowdivider.simulation.fast import rhs_compiled
+        dy = rhs_compiled(y, p, u)
+    value = float(dy[m.S_PC1])
+print(json.dumps([compiled, value]))
 """
+
+
+def _probe(env, which):
+    run = subprocess.run([sys.executable, "-c", _PROBE, which], env=env,
+                         capture_output=True, text=True, timeout=600)
+    assert run.returncode == 0, run.stderr
+    return json.loads(run.stdout.splitlines()[-1])
+
+
+def _fresh_cache(tmp_path):
+    return {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba"),
+            "FLOWDIVIDER_PRECOMPILE_CHILD": "1"}
 
 
 def test_a_second_process_loads_the_model_instead_of_compiling_it(tmp_path):
     """Two processes on one fresh numba cache, each compiling a different kernel that
     calls the model's equations (the linearisation's right-hand side, then the static
-    solve's residual): the first compiles ``model_eval``, the second compiles its own
-    kernel but not ``model_eval``, which it loads from the first one's build."""
-    env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba"),
-           "FLOWDIVIDER_PRECOMPILE_CHILD": "1"}
-
-    def compiled_by(which):
-        run = subprocess.run([sys.executable, "-c", _PROBE, which], env=env,
-                             capture_output=True, text=True, timeout=600)
-        assert run.returncode == 0, run.stderr
-        return json.loads(run.stdout.splitlines()[-1])
-
-    first, second = compiled_by("rhs"), compiled_by("residual")
-    assert "model_eval" in first
+    solve's residual): the first builds them (``once_model_eval``, typing
+    ``model_eval``), the second compiles its own kernel but not the equations, which
+    it loads from the first one's build."""
+    env = _fresh_cache(tmp_path)
+    (first, _), (second, _) = _probe(env, "rhs"), _probe(env, "residual")
+    assert "model_eval" in first and any(n.startswith("once_model_eval") for n in first)
     assert any(n.startswith("residual_kernel") for n in second)
     assert "model_eval" not in second
+    assert not any(n.startswith("once_model_eval") for n in second)
+
+
+def test_the_build_has_the_integrators_semantics_whichever_kernel_makes_it(tmp_path):
+    """numba's cache keys a build by signature and code, not by its flags, and a build
+    made inside a kernel's compile takes the flags that kernel leaves unset: the cached
+    equations set their own, the integrator's (numpy's division semantics).  A load with
+    a zero time constant divides by zero in the load's pressure law: ``-inf``, never
+    ``ZeroDivisionError``, both in a kernel with numba's default flags that makes the
+    build and, in a second process, in the linearisation's right-hand side that loads
+    it (before the flags were set, the second raised)."""
+    env = _fresh_cache(tmp_path)
+    (first, plain), (second, rhs) = _probe(env, "plain_tau0"), _probe(env, "rhs_tau0")
+    assert any(n.startswith("once_model_eval") for n in first)
+    assert not any(n.startswith("once_model_eval") for n in second)
+    assert plain == rhs == -np.inf

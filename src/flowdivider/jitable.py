@@ -20,9 +20,9 @@ from __future__ import annotations
 
 import functools
 import sys
-import threading
 from collections.abc import Callable
 
+from numba.core.compiler_lock import global_compiler_lock
 from numba.core.typing.templates import Signature
 from numba.extending import overload, register_jitable
 
@@ -43,7 +43,9 @@ def compiled_once(fn: Callable, signature: Signature) -> Callable:
     needs it and cached under the stamp of every valve source: a second process, or a
     later one, loads it instead of compiling ``fn`` again.  The kernel still links that
     build's code into its own (numba links every callee), so the machine code, and every
-    number it computes, is the one of ``fn`` called directly.
+    number it computes, is the one of ``fn`` inlined into the integrator (the build's
+    numba flags are the integrator's, whichever kernel makes it:
+    :func:`~flowdivider.simulation._jit.cached_build`).
 
     One signature, fixed: arguments numba can convert to it (a writable array where a
     read-only one is declared) are converted, others are a typing error when the
@@ -54,11 +56,12 @@ def compiled_once(fn: Callable, signature: Signature) -> Callable:
     The result must be bound to the module attribute ``<fn's name>_once`` of ``fn``'s
     module (the kernels' cache keys find it there by reference).
     """
-    lock = threading.Lock()
     built: list = []
 
     def build():
-        with lock:
+        # numba's own (re-entrant) compiler lock, held already when a kernel's typing
+        # calls this: a lock of our own would be taken in the other order elsewhere
+        with global_compiler_lock:
             if not built:
                 from flowdivider.simulation._jit import cached_build
 
@@ -83,5 +86,4 @@ def compiled_once(fn: Callable, signature: Signature) -> Callable:
 
         return impl
 
-    call.compiled = build
     return call

@@ -115,13 +115,21 @@ def cached_build(fn: Callable, signature):
     ``signature`` that compiled callers of :func:`flowdivider.jitable.compiled_once`
     call: a closure over the stamp of every valve source (:func:`valve_sources`: an edit
     to any of them recompiles it), renamed after ``fn`` (:func:`tagged`), compiled (or
-    loaded) now.  Without the CPython and C wrappers: only kernels call it."""
+    loaded) now.  Without the CPython and C wrappers: only kernels call it.
+
+    Every flag numba would otherwise take from the kernel being compiled when the build
+    is made (``error_model``, ``nrt``, ``fastmath``, ``forceinline``) is set here: numba's
+    cache key holds the signature and the code, not the flags, so the first caller's
+    would stay with the cached build for every later caller and process.  They are the
+    integrator's and the static solve's: numpy's division semantics (``inf``/``nan``,
+    never ``ZeroDivisionError``), no reference counting (``fn`` allocates nothing)."""
     key = source_key(valve_sources())
     # the one function of any arity: numba types *args as one tuple argument
     star = signature.return_type(numba.types.Tuple(tuple(signature.args)))
 
     @tagged(f"{fn.__name__}_{tag('once', fn.__module__, fn.__qualname__, key)}",
-            numba.njit(star, cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True))
+            numba.njit(star, cache=True, no_cpython_wrapper=True, no_cfunc_wrapper=True,
+                       error_model="numpy", _nrt=False, fastmath=False, forceinline=False))
     def once(*args):  # pragma: no cover - compiled
         stamp(key)
         return fn(*args)

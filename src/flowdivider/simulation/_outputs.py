@@ -100,7 +100,9 @@ def _build(key: float):
             a, b = start[k], start[k + 1]
             interp_inputs(ti, T[a:b], U[a:b], out[i])
 
-    @tagged(suffix, njit(cache=True, nogil=True, _nrt=False))
+    # numpy's division semantics, as in the integrator that made Y (and the model's
+    # cached build, flowdivider.model.model_eval_once)
+    @tagged(suffix, njit(cache=True, nogil=True, _nrt=False, error_model="numpy"))
     def outputs_series(Y, p, U, out, dy):  # pragma: no cover - compiled
         """``out[i]`` the outputs at ``Y[i]``, ``U[i]`` (``dy``: work, N_STATES)."""
         stamp(key)

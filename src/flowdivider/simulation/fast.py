@@ -285,10 +285,12 @@ def _warm_while_helper_builds() -> None:
         if _helper is None or _warmed:
             return
         _warmed = True
-        try:
-            _warm_postprocessing()
-        except Exception:  # noqa: BLE001 - a head start only; the run compiles it anyway
-            pass
+    # compiled outside our lock: compiling takes numba's compiler lock, which the
+    # cold-cache hook (start_parallel_build) holds when it takes ours
+    try:
+        _warm_postprocessing()
+    except Exception:  # noqa: BLE001 - a head start only; the run compiles it anyway
+        pass
 
 
 def _warm_postprocessing() -> None:
@@ -321,11 +323,11 @@ def await_parallel_build() -> None:
     global _helper
     if _helper is None:
         return
+    _warm_while_helper_builds()  # before our lock (see there)
     with _build_lock:
         h = _helper
         if h is None:
             return
-        _warm_while_helper_builds()
         try:
             h.wait(timeout=PRECOMPILE_WAIT)
         except subprocess.TimeoutExpired:
