@@ -112,30 +112,32 @@ def test_compile_notice_only_on_a_cold_cache(tmp_path):
 
 
 @pytest.mark.slow
-def test_cold_cache_builds_the_integrator_in_a_second_process(tmp_path):
-    """A fresh numba cache: the first ``simulate`` finds no kernel in the cache and
-    starts a helper process that builds the integrator kernel while this process
-    compiles the rest; this process then
-    loads the kernel from the cache (a cache hit, no compile of its own) and gives the
-    same result as a warm process.  A second process finds everything cached."""
+def test_cold_cache_builds_the_integrator_here_and_the_rest_in_a_second_process(tmp_path):
+    """A fresh numba cache: the first ``simulate`` finds no kernel in the cache, builds
+    the integrator kernel itself (a compile, no cache hit) and starts a helper process
+    that builds the rest; this process then loads the static solve and the summary core
+    from the cache (hits, no compile of their own) and gives the same result as a warm
+    process.  A second process finds everything cached."""
     code = ("from flowdivider.simulation.run import simulate; "
-            "from flowdivider.simulation import fast; c = fast._kernel_in_cache(); "
-            "fast.expect_integration(); h = fast._helper_started; "
-            "r = simulate(); k = fast.MODEL_INTEGRATOR.kernel; "
-            "print(sum(k.stats.cache_hits.values()), sum(k.stats.cache_misses.values()), "
-            "repr(r.metrics['ess_percent']), c, h)")
+            "from flowdivider.simulation import fast, _newton, _outputs, _summary_core; "
+            "c = fast._kernel_in_cache(); r = simulate(); h = fast._helper_job; "
+            "ks = (fast.MODEL_INTEGRATOR.kernel, _newton._equilibrium_kernel, "
+            "_outputs.guesses_nb, _summary_core.summary_core); "
+            "print(*[f'{sum(k.stats.cache_hits.values())}/{sum(k.stats.cache_misses.values())}'"
+            " for k in ks], repr(r.metrics['ess_percent']), c, fast._helper_started, h)")
     env = {**os.environ, "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
     env.pop("FLOWDIVIDER_PRECOMPILE_CHILD", None)
     first = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                            text=True, timeout=900)
     second = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True,
                             text=True, timeout=900)
-    hits, misses, ess, cached, helper = first.stdout.split()
-    assert (hits, misses) == ("1", "0"), first.stderr  # loaded: the helper built it
+    integ, newton, guesses, summary, ess, cached, started, job = first.stdout.split()
+    assert integ == "0/1", first.stderr  # compiled here
+    assert (newton, guesses, summary) == ("1/0", "1/0", "1/0")  # the helper's builds
     # the look into the cache, before anything compiled, found it cold and started it
-    assert (cached, helper) == ("False", "True")
+    assert (cached, started, job) == ("False", "True", "rest")
     assert "compiling the simulation core" in first.stderr
-    assert second.stdout.split() == ["1", "0", ess, "True", "False"]
+    assert second.stdout.split() == ["1/0"] * 4 + [ess, "True", "False", "integrator"]
     assert "compiling the simulation core" not in second.stderr
     from flowdivider.simulation.run import simulate
 
@@ -156,7 +158,7 @@ def test_parallel_build_starts_only_for_a_fast_simulation_on_a_cold_cache(monkey
         monkeypatch.setattr(fast.subprocess, "Popen", lambda *a, **k: started.append(a))
         for name, value in (("_helper_started", False), ("_helper", None),
                             ("_cold_cache", False), ("_integration_expected", False),
-                            ("_probed", False)):
+                            ("_probed", False), ("_helper_job", "integrator")):
             monkeypatch.setattr(fast, name, value)
         monkeypatch.setattr(fast, "_usable_cores", lambda: cores)
         kernel = SimpleNamespace(signatures=["built"] if built else [])
@@ -192,12 +194,14 @@ def test_parallel_build_starts_only_for_a_fast_simulation_on_a_cold_cache(monkey
     fast._on_cold_cache()
     assert started == []
     for index in ({}, {("sig", "another machine", "h"): "data"}):
-        fresh(index=index)  # no kernel cached for this machine: started at once
-        fast.expect_integration()
+        fresh(index=index)  # no kernel cached for this machine: started at once, for
+        fast.expect_integration()  # the rest (this process builds the integrator)
         assert len(started) == 1, index
+        assert "precompile_rest()" in started[0][0][-1] and fast._helper_job == "rest"
     fresh(index={("sig", "this machine", "h"): "data"})  # cached: no helper ...
     fast.expect_integration()
     assert started == []
-    fast._on_cold_cache()  # ... unless a compile proves the cache cold after all
-    assert len(started) == 1
+    fast._on_cold_cache()  # ... unless a compile proves the cache cold after all: then
+    assert len(started) == 1  # it builds the integrator while this process goes on
+    assert "precompile_kernel()" in started[0][0][-1] and fast._helper_job == "integrator"
     fresh()  # leave no fake helper behind

@@ -133,6 +133,7 @@ PRECOMPILE_WAIT = 60.0
 _build_lock = threading.RLock()
 _helper: subprocess.Popen | None = None  # the running helper, if any
 _helper_started = False  # at most one helper per process
+_helper_job = "integrator"  # what the helper builds: "integrator" or "rest"
 _cold_cache = False  # the cache is known to be cold (a compile here, or the probe)
 _integration_expected = False  # a fast simulation has started in this process
 _probed = False  # expect_integration has looked into the cache
@@ -141,12 +142,13 @@ _warmed = False  # _warm_while_helper_builds has run
 
 def precompile_kernel() -> None:
     """Compile (or load) the integrator kernel into numba's disk cache: one tiny run
-    through :func:`run_fast`, so that its argument types are those of every run.  What
-    the helper process of :func:`start_parallel_build` executes: about half of a first
-    run's compiling, the model's equations (:data:`flowdivider.model.model_eval_once`,
-    cached within its first 2-3 s for the static solve) included; the static solve and
-    the post-processing are the other half (measured: the summary core too in the helper
-    made a first run 2 s longer)."""
+    through :func:`run_fast`, so that its argument types are those of every run.  About
+    half of a first run's compiling, the model's equations
+    (:data:`flowdivider.model.model_eval_once`, cached within its first 2-3 s for the
+    static solve) included; the static solve and the post-processing are the other half
+    (:func:`precompile_rest`).  Run by this process on a cold cache found before
+    anything compiled (:func:`_build_integrator_here`), else by the helper of
+    :func:`start_parallel_build`."""
     from flowdivider.design import ValveDesign
     from flowdivider.model import build_params
     from flowdivider.scenarios.signals import Constant, segments
@@ -181,11 +183,14 @@ def _usable_cores() -> int:
         return os.cpu_count() or 1
 
 
-def start_parallel_build() -> None:
-    """Build the integrator kernel in a second process while this one compiles the rest
-    (the post-processing, then the static solve, which loads the model's equations from
-    the helper's build: :func:`_warm_while_helper_builds`), then load it from the cache
-    (:func:`await_parallel_build`).
+def start_parallel_build(job: str = "integrator") -> None:
+    """Start a second process that builds half of the compiled core while this one
+    builds the other half, then load its builds from the cache
+    (:func:`await_parallel_build`).  ``job`` is the helper's half: ``"integrator"``
+    (:func:`precompile_kernel`; this process builds the post-processing, then the static
+    solve, which loads the model's equations from the helper's build:
+    :func:`_warm_while_helper_builds`) or ``"rest"`` (:func:`precompile_rest`, while
+    this process builds the integrator: :func:`_build_integrator_here`).
 
     The integrator is the largest compile (about half of the core) and numba compiles
     one function at a time per process, so on two cores the first run on a fresh
@@ -198,7 +203,7 @@ def start_parallel_build() -> None:
     (the kernel is then compiled here); one still running at exit is stopped
     (:func:`_stop_helper`).
     """
-    global _helper, _helper_started
+    global _helper, _helper_job, _helper_started
     if _helper_started or os.environ.get(PRECOMPILE_ENV) or not sys.executable \
             or _usable_cores() < 2 or MODEL_INTEGRATOR.kernel.signatures:
         return
@@ -213,11 +218,12 @@ def start_parallel_build() -> None:
         # (tens of thousands in this build); its documented switch turns that off
         env = dict(os.environ, **{PRECOMPILE_ENV: "1", "PYTHONPATH": path,
                                   "NUMBA_DISABLE_ERROR_MESSAGE_HIGHLIGHTING": "1"})
+        entry = "precompile_kernel" if job == "integrator" else "precompile_rest"
+        _helper_job = job
         try:
             _helper = subprocess.Popen(
                 [sys.executable, "-c",
-                 "from flowdivider.simulation.fast import precompile_kernel; "
-                 "precompile_kernel()"],
+                 f"from flowdivider.simulation.fast import {entry}; {entry}()"],
                 env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                 stderr=subprocess.DEVNULL)
         except OSError:  # no helper: this process compiles the kernel when it needs it
@@ -257,9 +263,10 @@ def expect_integration() -> None:
 
     The first call in a process looks into the cache itself (:func:`_kernel_in_cache`)
     rather than waiting for numba to compile the first kernel (the static solve, about
-    0.4 s later): the helper's build is the first run's critical path.  A cold look
-    prints the compile notice at once (everything else may be cached, and the wait for
-    the helper would be silent otherwise)."""
+    0.4 s later).  A cold look prints the compile notice at once and builds the
+    integrator here while a helper builds the rest (:func:`_build_integrator_here`);
+    a cold cache found by a compile under way (:func:`_on_cold_cache`) starts a helper
+    that builds the integrator while this process goes on."""
     global _integration_expected, _probed
     _integration_expected = True
     if not (_probed or _cold_cache):
@@ -267,11 +274,47 @@ def expect_integration() -> None:
         if not getattr(MODEL_INTEGRATOR.kernel, "signatures", True) \
                 and _kernel_in_cache() is False:
             install_compile_notice().announce()
-            _on_cold_cache()
-            _warm_while_helper_builds()
+            _build_integrator_here()
             return
     if _cold_cache:
         start_parallel_build()
+
+
+def _build_integrator_here() -> None:
+    """The cache found cold before anything compiled (:func:`expect_integration`): this
+    process builds the integrator (:func:`precompile_kernel`, the first run's longest
+    build, about 8.4 s) while a helper builds the rest (:func:`precompile_rest`); then
+    wait for the helper, whose builds the run loads from the cache.
+
+    This way round because this process is ready to compile at once, and the helper
+    only about 0.55 s later (its interpreter and numba to start): the longer build goes
+    where it can begin first (the first run 8.9-9.3 s instead of 9.6-10.4 s, measured
+    interleaved, ``docs/model.md`` Sec. 11).  Without a helper this process builds
+    everything as it goes."""
+    global _cold_cache
+    _cold_cache = True
+    start_parallel_build("rest")
+    if _helper is None:
+        return
+    try:
+        precompile_kernel()
+    except Exception:  # noqa: BLE001 - a head start only; the run compiles it anyway
+        pass
+    await_parallel_build("rest")
+
+
+def precompile_rest() -> None:
+    """Compile (or load) what a first run needs besides the integrator: the
+    post-processing (:func:`_warm_postprocessing`), then the static solve of the
+    standard test, which loads the model's equations
+    (:data:`flowdivider.model.model_eval_once`) that the integrator's build caches
+    within its first 2 s.  The helper's job when this process builds the integrator
+    (:func:`_build_integrator_here`)."""
+    from flowdivider.scenarios.named import standard_test
+    from flowdivider.simulation.run import initial_state
+
+    _warm_postprocessing()
+    initial_state(standard_test().prepare(), compiled=True)
 
 
 def _warm_while_helper_builds() -> None:
@@ -282,7 +325,7 @@ def _warm_while_helper_builds() -> None:
     instead of compiling them a second time (``docs/model.md`` Sec. 11)."""
     global _warmed
     with _build_lock:
-        if _helper is None or _warmed:
+        if _helper is None or _warmed or _helper_job != "integrator":
             return
         _warmed = True
     # compiled outside our lock: compiling takes numba's compiler lock, which the
@@ -314,14 +357,16 @@ def _warm_postprocessing() -> None:
     _warm_summaries()
 
 
-def await_parallel_build() -> None:
+def await_parallel_build(job: str = "integrator") -> None:
     """Wait (at most :data:`PRECOMPILE_WAIT`) for the helper of :func:`start_parallel_build`,
-    if one runs, before the first call of the integrator kernel (which then loads the
-    helper's build from the cache); meanwhile build here what a run needs after the
-    integrator (:func:`_warm_postprocessing`), which would otherwise follow the wait.
-    Other threads arriving meanwhile wait for the same helper (the lock)."""
+    if one runs ``job``: before the first call of the integrator kernel for a helper that
+    builds it (the kernel then loads the helper's build from the cache; meanwhile build
+    here what a run needs after the integrator, :func:`_warm_postprocessing`, which would
+    otherwise follow the wait), or after this process's own build of the integrator for
+    one that builds the rest (:func:`_build_integrator_here`).  Other threads arriving
+    meanwhile wait for the same helper (the lock)."""
     global _helper
-    if _helper is None:
+    if _helper is None or job != _helper_job:
         return
     _warm_while_helper_builds()  # before our lock (see there)
     with _build_lock:
