@@ -22,7 +22,9 @@ kernel, i.e. only on a cold cache (numba fires its ``numba:compile`` event after
 cache miss, never for a kernel loaded from the cache).  The same moment runs the
 :data:`COLD_CACHE_HOOKS`: :mod:`flowdivider.simulation.fast` uses one to build the
 integrator kernel in a second process while this one builds the rest
-(:func:`flowdivider.simulation.fast.start_parallel_build`).
+(:func:`flowdivider.simulation.fast.start_parallel_build`; a simulation that finds the
+cache cold before anything compiled builds the integrator itself and a second process
+the rest).
 """
 
 from __future__ import annotations
