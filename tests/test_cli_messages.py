@@ -116,11 +116,15 @@ def test_cold_cache_builds_the_integrator_here_and_the_rest_in_a_second_process(
     """A fresh numba cache: the first ``simulate`` finds no kernel in the cache, builds
     the integrator kernel itself (a compile, no cache hit) and starts a helper process
     that builds the rest; this process then loads the static solve and the summary core
-    from the cache (hits, no compile of their own) and gives the same result as a warm
-    process.  A second process finds everything cached."""
+    from the cache (hits, no compile of their own, a batch after it neither: the
+    helper's builds have the batch's argument types too) and gives the same result as
+    a warm process.  A second process finds everything cached."""
     code = ("from flowdivider.simulation.run import simulate; "
             "from flowdivider.simulation import fast, _newton, _outputs, _summary_core; "
+            "from flowdivider.simulation import simulate_batch; "
+            "from flowdivider.design import ValveDesign; "
             "c = fast._kernel_in_cache(); r = simulate(); h = fast._helper_job; "
+            "simulate_batch([ValveDesign(), ValveDesign().with_values(r=0.007)]); "
             "ks = (fast.MODEL_INTEGRATOR.kernel, _newton._equilibrium_kernel, "
             "_outputs.guesses_nb, _summary_core.summary_core); "
             "print(*[f'{sum(k.stats.cache_hits.values())}/{sum(k.stats.cache_misses.values())}'"
@@ -142,6 +146,56 @@ def test_cold_cache_builds_the_integrator_here_and_the_rest_in_a_second_process(
     from flowdivider.simulation.run import simulate
 
     assert float(ess) == simulate().metrics["ess_percent"]
+
+
+def test_a_cold_look_builds_the_integrator_here_then_waits_for_the_helper(monkeypatch):
+    """The cache found cold before anything compiled: the helper is started for the rest,
+    this process builds the integrator, then waits for the helper and lets it go (in that
+    order).  The integrator's own wait (``run_fast``'s) never waits for a helper of the
+    rest, and reaps one that has ended."""
+    from flowdivider.simulation import fast
+
+    calls = []
+
+    class Helper:  # a subprocess.Popen that records
+        def __init__(self, args, **kwargs):
+            calls.append(("start", args[-1]))
+            self.ended = False
+
+        def wait(self, timeout=None):
+            calls.append(("wait",))
+            return 0
+
+        def poll(self):
+            return 0 if self.ended else None
+
+    monkeypatch.setattr(fast.subprocess, "Popen", Helper)
+    for name, value in (("_helper_started", False), ("_helper", None), ("_cold_cache", False),
+                        ("_integration_expected", False), ("_probed", False),
+                        ("_helper_job", "integrator"), ("_warmed", False)):
+        monkeypatch.setattr(fast, name, value)
+    monkeypatch.setattr(fast, "_usable_cores", lambda: 2)
+    monkeypatch.setattr(fast, "_kernel_in_cache", lambda: False)
+    monkeypatch.setattr(fast, "MODEL_INTEGRATOR",
+                        SimpleNamespace(kernel=SimpleNamespace(signatures=[])))
+    monkeypatch.setattr(fast, "precompile_kernel", lambda: calls.append(("integrator",)))
+    monkeypatch.setattr(fast, "_warm_postprocessing", lambda: calls.append(("post",)))
+    monkeypatch.delenv(fast.PRECOMPILE_ENV, raising=False)
+    fast.expect_integration()
+    assert [c[0] for c in calls] == ["start", "integrator", "wait"]
+    assert "precompile_rest()" in calls[0][1]
+    assert fast._helper is None and fast._helper_job == "rest"
+    calls.clear()
+    helper = Helper(["rest"])
+    calls.clear()
+    monkeypatch.setattr(fast, "_helper", helper)
+    fast.await_parallel_build()  # running: not waited for, kept
+    assert calls == [] and fast._helper is helper
+    helper.ended = True
+    fast.await_parallel_build()  # ended: reaped
+    assert calls == [] and fast._helper is None
+    with pytest.raises(ValueError, match="job"):
+        fast.start_parallel_build("everything")
 
 
 def test_parallel_build_starts_only_for_a_fast_simulation_on_a_cold_cache(monkeypatch):

@@ -91,6 +91,7 @@ __all__ = [
     "await_parallel_build",
     "expect_integration",
     "precompile_kernel",
+    "precompile_rest",
     "start_parallel_build",
     "jacobian_compiled",
     "rhs_compiled",
@@ -125,10 +126,10 @@ MODEL_INTEGRATOR = make_integrator(model_rhs, N_STATES, N_INPUTS, N_OUTPUTS, key
 
 
 # ---------------------------------------------------------------- a cold cache, in parallel
-#: set in the helper process that builds the integrator kernel (it starts no helper)
+#: set in the helper process that builds half of the core (it starts no helper)
 PRECOMPILE_ENV = "FLOWDIVIDER_PRECOMPILE_CHILD"
-#: longest wait for the helper [s] (its build takes ~9 s); past it this process
-#: stops it and compiles the kernel itself
+#: longest wait for the helper [s] (its build takes ~8 s); past it this process
+#: stops it and compiles the helper's half itself
 PRECOMPILE_WAIT = 60.0
 _build_lock = threading.RLock()
 _helper: subprocess.Popen | None = None  # the running helper, if any
@@ -200,9 +201,11 @@ def start_parallel_build(job: str = "integrator") -> None:
     integrates (``stability``, ``metrics``) starts none; at most once per process, never
     inside the helper, never on a single core or without an interpreter to run, and not
     once the kernel is built. A helper that fails or is too slow only costs the time
-    (the kernel is then compiled here); one still running at exit is stopped
+    (its half is then compiled here); one still running at exit is stopped
     (:func:`_stop_helper`).
     """
+    if job not in ("integrator", "rest"):
+        raise ValueError(f"job must be 'integrator' or 'rest', got {job!r}")
     global _helper, _helper_job, _helper_started
     if _helper_started or os.environ.get(PRECOMPILE_ENV) or not sys.executable \
             or _usable_cores() < 2 or MODEL_INTEGRATOR.kernel.signatures:
@@ -226,7 +229,7 @@ def start_parallel_build(job: str = "integrator") -> None:
                  f"from flowdivider.simulation.fast import {entry}; {entry}()"],
                 env=env, stdin=subprocess.DEVNULL, stdout=subprocess.DEVNULL,
                 stderr=subprocess.DEVNULL)
-        except OSError:  # no helper: this process compiles the kernel when it needs it
+        except OSError:  # no helper: this process compiles each kernel when it needs it
             _helper = None
 
 
@@ -366,7 +369,12 @@ def await_parallel_build(job: str = "integrator") -> None:
     one that builds the rest (:func:`_build_integrator_here`).  Other threads arriving
     meanwhile wait for the same helper (the lock)."""
     global _helper
-    if _helper is None or job != _helper_job:
+    if _helper is None:
+        return
+    if job != _helper_job:
+        with _build_lock:  # the other job's helper: reaped if it has ended (say after
+            if _helper is not None and _helper.poll() is not None:  # an interrupt left
+                _helper = None  # it unwaited), never waited for here
         return
     _warm_while_helper_builds()  # before our lock (see there)
     with _build_lock:
