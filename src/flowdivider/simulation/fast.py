@@ -321,11 +321,12 @@ def precompile_rest() -> None:
 
 
 def _warm_while_helper_builds() -> None:
-    """Once a helper builds the integrator, build here first what needs nothing of it
-    (:func:`_warm_postprocessing`), at most once per process: the helper compiles and
-    caches the model's equations (:data:`flowdivider.model.model_eval_once`) within its
-    first 2-3 s, so the static solve, compiled next here, loads them from the cache
-    instead of compiling them a second time (``docs/model.md`` Sec. 11)."""
+    """While a helper builds the integrator (a cold cache found by a compile under way,
+    :func:`_on_cold_cache`), build here what a run needs after it
+    (:func:`_warm_postprocessing`), at most once per process: called by
+    :func:`await_parallel_build` before it waits.  A static solve compiled after this
+    loads the model's equations (:data:`flowdivider.model.model_eval_once`) from the
+    helper's build, which caches them within its first 2-3 s."""
     global _warmed
     with _build_lock:
         if _helper is None or _warmed or _helper_job != "integrator":
