@@ -361,3 +361,22 @@ def test_shared_tasks_on_more_threads_give_the_serial_numbers():
         t.join()
     assert np.array_equal(shared.Y, serial.Y) and (shared.status == 0).all()
     assert np.array_equal(shared.n_steps, serial.n_steps)
+
+
+def test_a_design_the_scenario_cannot_size_fails_before_anything_compiles(monkeypatch):
+    """``simulate`` prepares the scenario before it announces a fast integration (which,
+    on a cold cache, builds the compiled core first, about 9 s): a ``ParameterError`` of
+    the preparation comes at once, and no build starts for it."""
+    from flowdivider.scenarios.scenario import Scenario
+    from flowdivider.simulation import fast
+
+    started = []
+    monkeypatch.setattr(fast, "expect_integration", lambda: started.append(True))
+
+    def refuse(self, design=None, effects=None):
+        raise ParameterError("cannot size this design (test)")
+
+    monkeypatch.setattr(Scenario, "prepare", refuse)
+    with pytest.raises(ParameterError, match="cannot size"):
+        simulate(None, standard_test())
+    assert started == []

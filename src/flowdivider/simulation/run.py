@@ -336,11 +336,11 @@ def simulate(design: ValveDesign | None = None, scenario: Scenario | None = None
     check_backend(backend)
     design, scenario = check_design(design), check_scenario(scenario)
     check_options(effects, rtol, atol, metrics)
-    if backend == "fast":  # on a cold cache the integrator builds alongside (fast.py)
+    prep = scenario.prepare(design, effects)  # first: a design it cannot size fails at once
+    if backend == "fast":  # on a cold cache the core builds on both cores (fast.py)
         from flowdivider.simulation.fast import expect_integration
 
         expect_integration()
-    prep = scenario.prepare(design, effects)
     y0 = initial_state(prep, compiled=backend == "fast")
     Y, stats = integrate(prep, y0, backend, rtol, atol)
     from flowdivider.simulation.postprocess import Rows, load_flows, verdicts
