@@ -212,7 +212,7 @@ def simulate_batch(designs: Sequence[ValveDesign], scenario: Scenario | None = N
     acc = _Collector(len(designs), opt)
     chunks = (_chunks(len(designs), chunk) if backend == "fast" else
               [range(c0, min(len(designs), c0 + chunk)) for c0 in range(0, len(designs), chunk)])
-    if backend == "fast":  # on a cold cache the integrator builds alongside (fast.py)
+    if backend == "fast":  # on a cold cache the core builds on both cores (fast.py)
         from flowdivider.simulation.fast import expect_integration
 
         expect_integration()
