@@ -172,7 +172,7 @@ def test_a_cold_look_builds_the_integrator_here_then_waits_for_the_helper(monkey
     monkeypatch.setattr(fast.subprocess, "Popen", Helper)
     for name, value in (("_helper_started", False), ("_helper", None), ("_cold_cache", False),
                         ("_integration_expected", False), ("_probed", False),
-                        ("_helper_job", "integrator"), ("_warmed", False)):
+                        ("_helper_job", "integrator")):
         monkeypatch.setattr(fast, name, value)
     monkeypatch.setattr(fast, "_usable_cores", lambda: 2)
     monkeypatch.setattr(fast, "_kernel_in_cache", lambda: False)

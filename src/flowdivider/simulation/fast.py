@@ -138,7 +138,6 @@ _helper_job = "integrator"  # what the helper builds: "integrator" or "rest"
 _cold_cache = False  # the cache is known to be cold (a compile here, or the probe)
 _integration_expected = False  # a fast simulation has started in this process
 _probed = False  # expect_integration has looked into the cache
-_warmed = False  # _warm_while_helper_builds has run
 
 
 def precompile_kernel() -> None:
@@ -189,9 +188,9 @@ def start_parallel_build(job: str = "integrator") -> None:
     builds the other half, then load its builds from the cache
     (:func:`await_parallel_build`).  ``job`` is the helper's half: ``"integrator"``
     (:func:`precompile_kernel`; this process builds the post-processing, then the static
-    solve, which loads the model's equations from the helper's build:
-    :func:`_warm_while_helper_builds`) or ``"rest"`` (:func:`precompile_rest`, while
-    this process builds the integrator: :func:`_build_integrator_here`).
+    solve, which loads the model's equations from the helper's build) or ``"rest"``
+    (:func:`precompile_rest`, while this process builds the integrator:
+    :func:`_build_integrator_here`).
 
     The integrator is the largest compile (about half of the core) and numba compiles
     one function at a time per process, so on two cores the first run on a fresh
@@ -320,26 +319,6 @@ def precompile_rest() -> None:
     initial_state(standard_test().prepare(), compiled=True)
 
 
-def _warm_while_helper_builds() -> None:
-    """While a helper builds the integrator (a cold cache found by a compile under way,
-    :func:`_on_cold_cache`), build here what a run needs after it
-    (:func:`_warm_postprocessing`), at most once per process: called by
-    :func:`await_parallel_build` before it waits.  A static solve compiled after this
-    loads the model's equations (:data:`flowdivider.model.model_eval_once`) from the
-    helper's build, which caches them within its first 2-3 s."""
-    global _warmed
-    with _build_lock:
-        if _helper is None or _warmed or _helper_job != "integrator":
-            return
-        _warmed = True
-    # compiled outside our lock: compiling takes numba's compiler lock, which the
-    # cold-cache hook (start_parallel_build) holds when it takes ours
-    try:
-        _warm_postprocessing()
-    except Exception:  # noqa: BLE001 - a head start only; the run compiles it anyway
-        pass
-
-
 def _warm_postprocessing() -> None:
     """Compile (or load) what a run needs after the integrator, with the argument types
     of every run, while the helper builds the integrator: the input series and the load
@@ -377,7 +356,11 @@ def await_parallel_build(job: str = "integrator") -> None:
             if _helper is not None and _helper.poll() is not None:  # an interrupt left
                 _helper = None  # it unwaited), never waited for here
         return
-    _warm_while_helper_builds()  # before our lock (see there)
+    if job == "integrator":  # meanwhile what a run needs after it; outside our lock:
+        try:  # compiling takes numba's compiler lock, which the cold-cache hook holds
+            _warm_postprocessing()  # when it takes ours
+        except Exception:  # noqa: BLE001 - a head start only; the run compiles it anyway
+            pass
     with _build_lock:
         h = _helper
         if h is None:
