@@ -149,3 +149,19 @@ def test_eq7_shown_only_at_50_50_or_labelled(capsys):
     assert "conventional 50:50" in text and "not an error at this ratio" in text
     assert main(["simulate", "--phi-frac", "0.3", "--t-end", "1", "--json"]) == 0
     assert "ess_conventional_percent" in json.loads(capsys.readouterr().out)["metrics"]
+
+
+def test_a_valve_driven_far_beyond_its_size_is_flagged(capsys):
+    """A design sized for 2 L/min in the standard test (the paper's 60 L/min source):
+    the supply pressure climbs to thousands of bar, far above the 100 MPa of any
+    hydraulic circuit (``PLAUSIBLE["pressure"]``), and the output says so and why; the
+    paper's valve at its own flow gets no such warning."""
+    assert main(["simulate", "--set", "Qs_nom=2L/min", "--t-end", "1", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    assert "supply pressure reaches" in out["pressure_warning"]
+    assert "Qs = 60 L/min" in out["pressure_warning"] and "Qs_nom = 2 L/min" in (
+        out["pressure_warning"])
+    assert main(["simulate", "--set", "Qs_nom=2L/min", "--t-end", "1"]) == 0
+    assert "WARNING: the supply pressure reaches" in capsys.readouterr().out
+    assert main(["simulate", "--t-end", "1", "--json"]) == 0
+    assert "pressure_warning" not in json.loads(capsys.readouterr().out)

@@ -134,6 +134,9 @@ def run(args: argparse.Namespace) -> tuple[dict, str]:
     result = res.summary()
     result["scenario_options"] = res.scenario.to_dict()  # with a matched phi_frac
     result["bridge_regime"] = _bridge_regime(res, design, effects)
+    pressure = _pressure_warning(res)
+    if pressure:
+        result["pressure_warning"] = pressure
     comparison = None
     if scenario.cylinders is not None:
         from flowdivider.analysis.sync import compare_dividers
@@ -161,6 +164,26 @@ def run(args: argparse.Namespace) -> tuple[dict, str]:
         result["files"] = {k: str(out / k) for k in names}
         write_json(out / "metrics.json", {k: v for k, v in result.items() if k != "files"})
     return result, _text(res, result)
+
+
+def _pressure_warning(res) -> str:
+    """A warning when the supply pressure leaves the range of any hydraulic circuit
+    (above ``scenarios.scenario.PLAUSIBLE["pressure"]``, 100 MPa): the valve is then
+    driven far beyond its size (a source flow many times its ``Qs_nom``), and the
+    numbers describe no valve one could build.  Empty when it stays inside."""
+    from flowdivider.model import S_PS, U_QS
+    from flowdivider.scenarios.scenario import PLAUSIBLE
+    from flowdivider.units import LPM
+
+    top = PLAUSIBLE["pressure"][1]
+    ps = float(res.Y[:, S_PS].max())
+    if not ps > top:
+        return ""
+    d, qs = res.design, float(res.U[:, U_QS].max())
+    why = (f": the scenario drives Qs = {qs / LPM:.4g} L/min through a valve sized for "
+           f"Qs_nom = {d.Qs_nom / LPM:.4g} L/min" if qs > 2.0 * d.Qs_nom else "")
+    return (f"the supply pressure reaches {ps / 1e6:.4g} MPa, beyond the {top / 1e6:g} MPa "
+            f"of any hydraulic circuit{why}; these results describe no buildable valve")
 
 
 def _bridge_regime(res, design, effects) -> dict:
@@ -197,9 +220,10 @@ def _text(res, result: dict) -> str:
         lines += _sync_lines(result)
     lines.append(f"stable (no sustained oscillation): {'yes' if res.stable else 'NO'}")
     lines.append(_sync_record_line(res) if "sync" in result else _record_line(res))
-    warning = result.get("bridge_regime", {}).get("warning")
-    if warning:
-        lines.append(f"WARNING: {warning}")
+    for warning in (result.get("pressure_warning"),
+                    result.get("bridge_regime", {}).get("warning")):
+        if warning:
+            lines.append(f"WARNING: {warning}")
     if "files" in result:
         lines.append("wrote " + ", ".join(result["files"].values()))
     return "\n".join(lines)
